@@ -20,6 +20,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .errors import UserError
+
 __all__ = [
     "ModelFileError",
     "Model",
@@ -30,7 +32,7 @@ __all__ = [
 ]
 
 
-class ModelFileError(ValueError):
+class ModelFileError(UserError, ValueError):
     """A model file is unreadable or holds a bad value (message names the key)."""
 
 
@@ -405,7 +407,7 @@ def load_model(path: str | Path | None = None) -> Model:
 
 
 def dump_model(model: Model, header: str = "") -> str:
-    """Serialise a model to TOML text in file units (loads back to the same values to 12 digits)."""
+    """Serialise a model to TOML text in file units (loads back to the same values to 15 digits)."""
     lines = []
     if header:
         lines += [f"# {ln}" if ln else "#" for ln in header.splitlines()]
@@ -415,7 +417,7 @@ def dump_model(model: Model, header: str = "") -> str:
         lines.append(f"[{sec}]")
         obj = getattr(model, sec)
         for f in dataclasses.fields(cls):
-            val = float(f"{getattr(obj, f.name) / UNIT[f.metadata['unit']]:.12g}")
+            val = float(f"{getattr(obj, f.name) / UNIT[f.metadata['unit']]:.15g}")
             doc = f.metadata["doc"]
             lines.append(f"{_field_key(f)} = {val!r}" + (f"  # {doc}" if doc else ""))
     return "\n".join(lines) + "\n"

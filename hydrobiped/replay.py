@@ -1,0 +1,70 @@
+"""Replay: simulate a measured dataset's inputs with a model (SPEC section 3).
+
+The initial state is SPEC 3's: at rest, pump stopped, joint at ``joint0_deg``,
+the load held statically (theta0 > 0: rod chamber and node A; theta0 < 0: cap
+chamber and node B), poppet at ``pfcv_y0_mm`` when the sidecar gives it,
+otherwise at the seat that static state implies (0, or Lx for theta0 < 0).
+Then a short settle (default 0.1 s, joint held) at the first sample's inputs
+lets the pressures agree with the valve and pump commands, and the bench is
+simulated over the dataset's own time stamps with the commands interpolated
+linearly between samples.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from .bench import Trace, settle, simulate, static_state
+from .dataset import Dataset
+from .params import Model
+
+__all__ = ["model_for_dataset", "replay", "simulated_columns", "SETTLE_S"]
+
+SETTLE_S = 0.1
+
+
+def model_for_dataset(model: Model, ds: Dataset) -> Model:
+    """Apply the sidecar's load and oil temperature to the model."""
+    side = ds.sidecar
+    load = model.load
+    if "load_mass_kg" in side:
+        load = dataclasses.replace(load, mass=float(side["load_mass_kg"]))
+    if "load_arm_m" in side:
+        load = dataclasses.replace(load, arm=float(side["load_arm_m"]))
+    oil = model.oil
+    if "oil_temp_c" in side:
+        oil = dataclasses.replace(oil, temperature=float(side["oil_temp_c"]))
+    return dataclasses.replace(model, load=load, oil=oil)
+
+
+def initial_state(model: Model, ds: Dataset, settle_s: float = SETTLE_S) -> np.ndarray:
+    z0 = static_state(model, ds.joint0, ds.pfcv_y0)
+    return settle(model, z0, ds.inputs()[0], settle_s)
+
+
+def replay(ds: Dataset, model: Model, settle_s: float = SETTLE_S) -> Trace:
+    """Simulate the dataset's inputs; returns the sampled plant trace."""
+    m = model_for_dataset(model, ds)
+    u = ds.inputs()
+    z0 = initial_state(m, ds, settle_s)
+    t = ds.t - ds.t[0]
+    tr = simulate(m, t, u, z0)
+    tr.t = ds.t.copy()
+    return tr
+
+
+def simulated_columns(ds: Dataset, tr: Trace) -> dict[str, np.ndarray]:
+    """The dataset's column names, filled with simulated values (inputs copied)."""
+    sim = {
+        "p_a_mpa": tr.p_a / 1e6, "p_b_mpa": tr.p_b / 1e6,
+        "p_cap_mpa": tr.p_c / 1e6, "p_rod_mpa": tr.p_r / 1e6,
+        "joint_deg": np.degrees(tr.theta), "pump_speed_rpm": tr.n,
+    }
+    out = {}
+    for name in ds.columns:
+        out[name] = sim[name] if name in sim else ds.columns[name]
+    for name in ("p_cap_mpa", "p_rod_mpa", "joint_deg", "pump_speed_rpm"):
+        out.setdefault(name, sim[name])
+    return out
