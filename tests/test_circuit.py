@@ -1,0 +1,226 @@
+"""The reference circuit against independent truths (issue 2)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hydrobiped.bench import poppet_switches, simulate, static_state, valves_closed_inputs
+from hydrobiped.circuit import (ACC_NAMES, MECH_PRESCRIBED, Circuit, Z_PA, Z_PB, Z_PC,
+                                Z_Y)
+from hydrobiped.params import Model
+
+from reference_hybrid import HybridReference
+
+M = Model()
+LX = M.pfcv.stroke
+
+
+def acc(tr, name):
+    return tr.acc[ACC_NAMES.index(name)]
+
+
+def _ref_state(z0):
+    return np.r_[z0[:6], z0[7:9]]
+
+
+# --------------------------------------------------------------- Radau truth
+def test_valves_closed_matches_radau():
+    T = 3.0
+
+    def n_of_t(t):
+        return (500 + 1500 * t / T) * math.sin(2 * math.pi * (0.5 * t + 0.5 * t * t / T))
+
+    t = np.arange(0.0, T + 1e-9, 1e-3)
+    u = np.zeros((t.size, 3))
+    u[:, 0] = [n_of_t(x) for x in t]
+    z0 = static_state(M)
+    tr = simulate(M, t, u, z0)
+    ref = HybridReference(M, n_of_t, lambda t: 0.0, lambda t: 0.0)
+    tt, yy, nev = ref.run(t, _ref_state(z0))
+    assert np.allclose(tt, t)
+    assert nev >= 6, "the run must exercise poppet switches and the floor"
+    peak = np.abs(yy[:, :4]).max()
+    assert peak > 20e6   # the relief valves were reached
+    rms = np.sqrt(np.mean((tr.data[:, :4] - yy[:, :4]) ** 2, axis=0))
+    assert np.all(rms < 0.01 * peak), rms / peak
+    # poppet position agrees too (it decides every switch time)
+    assert np.max(np.abs(tr.y - yy[:, 4])) < 0.02 * LX
+
+
+def test_bench_open_loop_matches_radau():
+    T = 4.0
+
+    def n_of_t(t):
+        return 400 * math.sin(2 * math.pi * 0.5 * t) + 150 * math.sin(2 * math.pi * 1.3 * t)
+
+    t = np.arange(0.0, T + 1e-9, 1e-3)
+    u = np.ones((t.size, 3))
+    u[:, 0] = [n_of_t(x) for x in t]
+    z0 = static_state(M)
+    tr = simulate(M, t, u, z0)
+    assert np.degrees(np.ptp(tr.theta)) > 20.0   # the joint really moved
+    ref = HybridReference(M, n_of_t, lambda t: 1.0, lambda t: 1.0)
+    tt, yy, _ = ref.run(t, _ref_state(z0))
+    peak = np.abs(yy[:, :4]).max()
+    rms = np.sqrt(np.mean((tr.data[:, :4] - yy[:, :4]) ** 2, axis=0))
+    assert np.all(rms < 0.01 * peak), rms / peak
+    assert np.degrees(np.max(np.abs(tr.theta - yy[:, 6]))) < 0.1
+
+
+def test_finer_substep_converges():
+    """Halving the sub-step changes the valves-closed run by far less than the
+    Radau tolerance above (the scheme is converged at the default)."""
+    t, u = valves_closed_inputs(duration=4.0)
+    a = simulate(M, t, u)
+    b = simulate(M.replace(**{"integration.max_substep": 5e-6}), t, u)
+    peak = np.abs(b.data[:, :4]).max()
+    rms = np.sqrt(np.mean((a.data[:, :4] - b.data[:, :4]) ** 2, axis=0))
+    assert np.all(rms < 1e-3 * peak)
+
+
+# ------------------------------------------------------- conservation of mass
+def test_mass_conservation_valves_closed():
+    t, u = valves_closed_inputs(duration=6.0)
+    z0 = static_state(M)
+    tr = simulate(M, t, u, z0)
+    K = M.oil.bulk_modulus
+    # pump volume from the command alone (trapezoid of the piecewise-linear n)
+    pump = np.sum(0.5 * (u[1:, 0] + u[:-1, 0]) * np.diff(t)) * M.pump.displacement / 60.0
+    gross = np.sum(np.abs(u[:, 0])) * 1e-3 * M.pump.displacement / 60.0
+    assert abs(acc(tr, "pump") - pump) <= 1e-9 * gross
+    for node, vol, sign, relief, pfcv, cav, p0, p1 in (
+            ("A", M.volumes.node_a, +1, "relief_a", "pfcv_a", "cav_a", z0[Z_PA], tr.p_a[-1]),
+            ("B", M.volumes.node_b, -1, "relief_b", "pfcv_b", "cav_b", z0[Z_PB], tr.p_b[-1])):
+        compression = (p1 - p0) * vol / K          # from the end pressures alone
+        booked = sign * acc(tr, "pump") - acc(tr, relief) - acc(tr, pfcv) + acc(tr, cav)
+        scale = acc(tr, relief) + abs(acc(tr, pfcv)) + abs(acc(tr, "pump"))
+        assert abs(compression - booked) <= 1e-6 * scale, node
+    # relief and PFCV really carried flow in this run
+    assert acc(tr, "relief_a") > 0 and acc(tr, "relief_b") > 0
+    assert acc(tr, "valve_1a") == 0.0 and acc(tr, "valve_1b") == 0.0
+
+
+# --------------------------------------------------------------- components
+@pytest.mark.parametrize("n", [600.0, 1500.0, -600.0, -1500.0])
+def test_pump_relief_holds_set_plus_override(n):
+    c = Circuit(M)
+    c.reset()
+    for _ in range(1500):
+        c.step(n, 0.0, 0.0)
+    q = M.pump.displacement * abs(n) / 60.0
+    expect = M.pump_relief.set_pressure + q / M.pump_relief.override
+    p = c.z[Z_PA] if n > 0 else c.z[Z_PB]
+    assert p == pytest.approx(expect, abs=2e3)
+
+
+def test_variable_relief_holds_set_plus_override():
+    """Joint held still, valve 1b open, pump discharging at B: node C rises to
+    the VRV1 set pressure plus override while VRV1 takes the pump flow."""
+    c = Circuit(M, mode=MECH_PRESCRIBED)
+    c.reset(y=LX)
+    n = -800.0
+    for _ in range(3000):
+        c.set_joint(0.0, 0.0)
+        c.step(n, 0.0, 1.0)
+    q = M.pump.displacement * abs(n) / 60.0
+    expect = M.variable_relief.set_pressure + q / M.variable_relief.override
+    assert c.z[Z_PC] == pytest.approx(expect, abs=2e3)
+
+
+def test_pfcv_connects_low_pressure_port_and_switches_after_reversal():
+    c = Circuit(M)
+    c.reset(y=LX / 2)
+    for _ in range(500):
+        c.step(1000.0, 0.0, 0.0)
+    # discharge at A: A high, poppet seated on A (y = 0), B open to tank
+    assert c.z[Z_PA] > 20e6 and abs(c.z[Z_PB]) < 0.1e6
+    assert c.z[Z_Y] == 0.0
+    for _ in range(600):
+        c.step(-1000.0, 0.0, 0.0)
+    assert c.z[Z_Y] == LX and c.z[Z_PB] > 20e6
+
+
+@pytest.mark.parametrize("n,expect_ms", [(500, 340), (1000, 170), (2000, 90)])
+def test_pfcv_switch_times_of_spec(n, expect_ms):
+    """SPEC 1: pump at +n for 0.5 s, then -n: poppet reaches Lx ~340/170/90 ms
+    after the step (including the decompression of node A)."""
+    dt = 1e-3
+    t = np.arange(0.0, 1.5, dt)
+    u = np.zeros((t.size, 3))
+    u[:, 0] = np.where(t < 0.5, n, -n)
+    u[t.size // 3, 0] = n   # exact step at 0.5 s (sample 500 still +n)
+    tr = simulate(M, t, u, static_state(M))
+    sw = [s for s in poppet_switches(t, tr.y, LX) if s[1] == "B"]
+    assert sw, "poppet never reached Lx"
+    ms = (sw[0][0] - 0.5) * 1e3
+    assert ms == pytest.approx(expect_ms, rel=0.1)
+
+
+def test_pfcv_stalls_at_200_rpm():
+    t = np.arange(0.0, 2.5, 1e-3)
+    u = np.zeros((t.size, 3))
+    u[:, 0] = np.where(t <= 0.5, 200.0, -200.0)
+    tr = simulate(M, t, u, static_state(M))
+    y_end = tr.y[-1]
+    assert 0.05 * LX < y_end < 0.95 * LX
+    assert np.all(np.abs(np.diff(tr.y[-300:])) == 0.0)   # at rest, both ports open
+
+
+@pytest.mark.parametrize("direction", ["extend", "retract"])
+def test_pfcv_takes_the_rod_area_imbalance(direction):
+    """Steady motion: the PFCV supplies (extension) or takes (retraction)
+    (1 - alpha) of the cap flow A_c*|dx|.
+
+    A viscous load (no gravity, 20 N m s/rad) makes the motion steady and
+    always resisted, so the poppet stays seated on the loaded side."""
+    m = M.replace(load={"mass": 0.0, "damping": 20.0})
+    n = -300.0 if direction == "extend" else 300.0
+    th0, y0 = (math.radians(10.0), LX) if direction == "extend" else (math.radians(-35.0), 0.0)
+    t = np.arange(0.0, 1.0, 1e-3)
+    u = np.ones((t.size, 3))
+    u[:, 0] = n
+    tr = simulate(m, t, u, static_state(m, th0, y0))
+    i0 = 400                                   # 0.4 s .. 1.0 s: steady motion
+    win = simulate(m, t[i0:] - t[i0], u[i0:], tr.data[i0, :9])
+    assert np.ptp(win.y) == 0.0 and win.y[0] == (LX if direction == "extend" else 0.0)
+    dx = win.x[-1] - win.x[0]
+    assert abs(dx) > 5e-3
+    pfcv = acc(win, "pfcv_a") + acc(win, "pfcv_b")    # out of the circuit to tank
+    expected = -(1 - m.cylinder.alpha) * m.cylinder.cap_area * dx   # dx>0: refill
+    comp = sum(acc(win, f"comp_{k}") for k in "abcr")   # oil stored by compression
+    assert sum(acc(win, k) for k in ("relief_a", "relief_b", "vrv1", "vrv2")) == 0.0
+    assert pfcv == pytest.approx(expected - comp, rel=1e-6)
+    assert pfcv == pytest.approx(expected, rel=0.03)
+
+
+def test_determinism():
+    t, u = valves_closed_inputs(duration=2.0)
+    a = simulate(M, t, u)
+    b = simulate(M, t, u)
+    assert np.array_equal(a.data, b.data)
+
+
+def test_circuit_step_equals_simulate():
+    """The stateful Circuit.step (held inputs) is the same kernel as simulate."""
+    c = Circuit(M)
+    c.reset()
+    t = np.arange(0, 0.5, 1e-3)
+    u = np.zeros((t.size, 3))
+    u[:, 0] = 800.0
+    u[:, 1:] = 0.3
+    for _ in range(t.size - 1):
+        c.step(800.0, 0.3, 0.3)
+    tr = simulate(M, t, u)
+    assert np.allclose(c.z, tr.data[-1, :9], rtol=0, atol=1e-9)
+
+
+def test_pressure_floor_is_held():
+    t, u = valves_closed_inputs(duration=12.0)
+    tr = simulate(M, t, u)
+    floor = M.oil.pressure_floor
+    assert tr.p_a.min() >= floor and tr.p_b.min() >= floor
+    assert np.isclose(tr.p_a.min(), floor)       # the floor was reached (cavitation)
+    assert acc(tr, "cav_a") > 0 and acc(tr, "cav_b") > 0
