@@ -24,11 +24,13 @@ Numerics.  Every node has a stiff orifice path (valves 1a/1b, PFCV ports: at
 dp -> 0 the smoothed orifice has a conductance ~2e-9 m^3/(s Pa), a time
 constant V/(K G) of about 25-50 us), while the mechanics (poppet 0.2 s, load
 2-3 Hz) are slow.  :func:`advance` splits a control step into equal
-sub-steps of at most ``integration.max_substep`` (default 20 us) and takes
+sub-steps of at most ``integration.max_substep`` (default 25 us) and takes
 on each:
 
 * pressures, pump speed and the joint: Heun's method (explicit trapezoid,
-  2nd order; stable for lambda*h < 2, here lambda*h <~ 1.1);
+  2nd order; stable for lambda*h < 2; the stiffest case, node A with
+  valve 1a and a PFCV port open at dp -> 0, has lambda ~5.5e4/s, so
+  lambda*h <~ 1.4);
 * the pressure floor (cavitation) as a projection: a node below the floor
   is put back on it, the volume that projection creates is booked as
   cavitation volume (SPEC: not conserved);
@@ -215,7 +217,7 @@ def _derivs(P, g, pa, pb, pc, pr, y, n, th, om, ua, ub, mode, fl):
     fl[10] = qil
     fl[11] = ac * v
     fl[12] = ar * v
-    return dpa, dpb, dpc, dpr, dom
+    return dpa, dpb, dpc, dpr, dom, x
 
 
 @njit(cache=True)
@@ -294,7 +296,7 @@ def advance(z, u0, u1, P, g, dt, max_h, mode, acc):
             n0 = _clip(u0[0] + (u1[0] - u0[0]) * s0, -nlim, nlim)
             n1 = ncmd1
         # Heun stage 1
-        dpa1, dpb1, dpc1, dpr1, dom1 = _derivs(P, g, pa, pb, pc, pr, y, n0, th, om,
+        dpa1, dpb1, dpc1, dpr1, dom1, xa = _derivs(P, g, pa, pb, pc, pr, y, n0, th, om,
                                                ua0, ub0, mode, fl1)
         pa_s = max(pa + h * dpa1, floor)
         pb_s = max(pb + h * dpb1, floor)
@@ -303,9 +305,8 @@ def advance(z, u0, u1, P, g, dt, max_h, mode, acc):
         th_s = th + h * om
         om_s = om + h * dom1
         # Heun stage 2
-        dpa2, dpb2, dpc2, dpr2, dom2 = _derivs(P, g, pa_s, pb_s, pc_s, pr_s, y, n1,
+        dpa2, dpb2, dpc2, dpr2, dom2, _ = _derivs(P, g, pa_s, pb_s, pc_s, pr_s, y, n1,
                                                th_s, om_s, ua1, ub1, mode, fl2)
-        xa = kinematics(g, th)[0]
         vc_0 = P[K_VC0] + ac * xa
         vr_0 = P[K_VR0] + ar * (P[K_STROKE] - xa)
         ka0 = bulk_modulus_eff(pa, kb, air)

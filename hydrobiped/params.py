@@ -241,8 +241,8 @@ class Sensors:
 @dataclass(frozen=True)
 class Integration:
     control_period: float = q(1e-3, "s", 0, lo_open=True, doc="plant step dt default")
-    max_substep: float = q(2e-5, "s", 0, 1e-4, lo_open=True,
-                           doc="internal explicit sub-step (stability: < 3e-5)")
+    max_substep: float = q(2.5e-5, "s", 0, 1e-4, lo_open=True,
+                           doc="internal explicit sub-step (Heun stability limit ~36 us)")
 
 
 SECTIONS: dict[str, type] = {

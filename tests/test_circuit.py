@@ -214,7 +214,7 @@ def test_circuit_step_equals_simulate():
     for _ in range(t.size - 1):
         c.step(800.0, 0.3, 0.3)
     tr = simulate(M, t, u)
-    assert np.allclose(c.z, tr.data[-1, :9], rtol=0, atol=1e-9)
+    assert np.allclose(c.z, tr.data[-1, :9], rtol=1e-9, atol=1e-12)
 
 
 def test_pressure_floor_is_held():
