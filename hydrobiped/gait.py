@@ -49,17 +49,19 @@ class GaitParams:
     double_support: float = 0.06       # s
     foot_y: float = 0.069              # m, half lateral distance of the feet
     swing_height: float = 0.05         # m, sole clearance at mid swing
-    heel_strike_angle: float = np.deg2rad(6.0)   # rad, toe-up at heel contact
-    toe_off_angle: float = np.deg2rad(12.0)      # rad, heel-up at lift-off
+    heel_strike_angle: float = np.deg2rad(3.0)   # rad, toe-up at heel contact
+    toe_off_angle: float = np.deg2rad(18.0)      # rad, heel-up at lift-off
     heel_roll_time: float = 0.12       # s, heel contact -> foot flat
-    toe_rise_lead: float = 0.06        # s, heel starts rising before double support
-    zmp_heel: float = -0.01            # m, ZMP x under stance ankle at SS start
-    zmp_toe: float = 0.05              # m, ZMP x under stance ankle at SS end
+    toe_rise_lead: float = 0.15        # s, heel starts rising before double support
+    zmp_heel: float = -0.04            # m, ZMP x (from the ankle) while on the heel rocker
+    zmp_toe: float = 0.15              # m, ZMP x while on the toe rocker (toe segment)
+    zmp_flat_start: float = 0.0        # m, SS start if the foot did not land on the heel
+    zmp_flat_end: float = 0.05         # m, SS end if the foot does not toe off
     zmp_inset: float = 0.0             # m, ZMP y moved towards the centre
     pelvis_yaw_amp: float = np.deg2rad(6.0)    # rad, at 0.25 m steps (scaled)
     pelvis_roll_amp: float = np.deg2rad(3.0)   # rad, swing-side hip lowered
     knee_min: float = np.deg2rad(4.0)  # rad, least knee flexion the height plan allows
-    height_window: float = 0.12        # s, smoothing window of the pelvis height
+    height_window: float = 0.08        # s, smoothing window of the pelvis height
     start_time: float = 1.2            # s standing before the first step
     end_time: float = 1.5              # s standing after the last step
     dt: float = 0.01                   # s, planning / IK grid
@@ -226,34 +228,42 @@ def _foot_trajectories(p: GaitParams, t: np.ndarray, steps: list[Footstep]):
 
 
 def _zmp_reference(p: GaitParams, t: np.ndarray, steps: list[Footstep]):
-    """Piecewise-linear ZMP: heel-to-toe in single support, linear in double."""
-    knots_t, knots = [0.0], [(0.0, 0.0)]
-    feet = {"left": (0.0, p.foot_y), "right": (0.0, -p.foot_y)}
+    """Piecewise-linear ZMP reference consistent with the foot rockers.
 
-    def under(side, dx):
-        fx, fy = feet[side]
-        return (fx + dx, fy - np.sign(fy) * p.zmp_inset)
-
-    first_stance = "right" if steps[0].side == "left" else "left"
-    knots_t.append(0.3)
-    knots.append((0.0, 0.0))
-    knots_t.append(steps[0].t_lift)
-    knots.append(under(first_stance, p.zmp_heel))
-    for st in steps:
+    In single support the ZMP starts under the heel if the stance foot landed
+    heel first (it is still rolling flat), else at ``zmp_flat_start``; it
+    moves forward to the toe segment by the time the heel starts rising
+    (``toe_rise_lead`` before the next heel contact) and stays there; if the
+    stance foot does not toe off (closing step) it ends at ``zmp_flat_end``.
+    In double support it moves linearly to the new stance foot.
+    """
+    kt, kv = [0.0, 0.3], [(0.0, 0.0), (0.0, 0.0)]
+    feet = {"left": 0.0, "right": 0.0}
+    ys = {"left": p.foot_y - p.zmp_inset, "right": -p.foot_y + p.zmp_inset}
+    landed_heel = {"left": False, "right": False}
+    for k, st in enumerate(steps):
         stance = "right" if st.side == "left" else "left"
-        knots_t.append(st.t_land)
-        knots.append(under(stance, p.zmp_toe))
-        feet[st.side] = (st.x_to, feet[st.side][1])
-        if st is not steps[-1]:
-            knots_t.append(st.t_land + p.double_support)
-            knots.append(under(st.side, p.zmp_heel))
-    xe = 0.5 * (feet["left"][0] + feet["right"][0])
-    knots_t.append(steps[-1].t_land + p.double_support + 0.3)
-    knots.append((xe, 0.0))
-    knots_t.append(max(t[-1], knots_t[-1]) + 10.0)
-    knots.append((xe, 0.0))
-    kt = np.array(knots_t)
-    kv = np.array(knots)
+        nxt = next((s for s in steps[k + 1:] if s.side == stance), None)
+        toe_off = nxt is not None and nxt.toe_off
+        x0 = p.zmp_heel if landed_heel[stance] else p.zmp_flat_start
+        x1 = p.zmp_toe if toe_off else p.zmp_flat_end
+        xs = feet[stance]
+        kt.append(st.t_lift)
+        kv.append((xs + x0, ys[stance]))
+        if toe_off:
+            kt.append(st.t_land - p.toe_rise_lead)
+            kv.append((xs + x1, ys[stance]))
+        kt.append(st.t_land)
+        kv.append((xs + x1, ys[stance]))
+        feet[st.side] = st.x_to
+        landed_heel[st.side] = st.heel_strike
+    xe = 0.5 * (feet["left"] + feet["right"])
+    kt.append(steps[-1].t_land + p.double_support + 0.3)
+    kv.append((xe, 0.0))
+    kt.append(max(t[-1], kt[-1]) + 10.0)
+    kv.append((xe, 0.0))
+    kt = np.array(kt)
+    kv = np.array(kv)
     return np.stack([np.interp(t, kt, kv[:, 0]), np.interp(t, kt, kv[:, 1])], axis=1)
 
 

@@ -1,0 +1,239 @@
+"""Whole-body inverse kinematics with Pinocchio (damped least squares).
+
+Tasks (18 equations) solved exactly for the 18 free variables (free-flyer and
+the 12 leg joints hip yaw/roll/pitch, knee, ankle pitch/roll):
+
+* each sole site: 6D pose (position + orientation);
+* pelvis (root) orientation (3) and height (1);
+* whole-body CoM x, y (2).
+
+The toe joints and the 2 waist joints are prescribed by the gait (toe keeps
+the toe segment flat during toe-off, waist cancels the pelvis rotation).
+Each sample is warm-started from the previous solution; Newton steps
+``dq = J^T (J J^T + lambda I)^-1 e`` until the error is below ``tol``.
+Residuals reported: position (feet, pelvis height, CoM) in m and
+orientation (feet, pelvis) in rad, max over the trajectory.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from . import robot as rb
+from .gait import GaitPlan
+
+ACTIVE_LEG = ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")
+
+
+@dataclass
+class PoseTargets:
+    foot_pos: dict          # side -> (3,)
+    foot_rot: dict          # side -> (3, 3)
+    pelvis_rot: np.ndarray  # (3, 3)
+    pelvis_z: float
+    com_xy: np.ndarray      # (2,)
+    fixed: dict             # joint name -> angle (toe, waist)
+
+
+@dataclass
+class IKResult:
+    t: np.ndarray
+    q: np.ndarray            # (n, nq) Pinocchio configurations
+    qpos: np.ndarray         # (n, nq) MuJoCo configurations
+    com: np.ndarray          # (n, 3) CoM of the solution
+    pos_residual: np.ndarray  # (n,) m
+    rot_residual: np.ndarray  # (n,) rad
+    iterations: np.ndarray    # (n,)
+
+    @property
+    def max_pos_residual(self) -> float:
+        return float(self.pos_residual.max())
+
+    @property
+    def max_rot_residual(self) -> float:
+        return float(self.rot_residual.max())
+
+
+class WholeBodyIK:
+    def __init__(self, robot: rb.Robot, damping: float = 1e-10,
+                 tol: float = 1e-6, max_iter: int = 30):
+        self.robot = robot
+        self.model = robot.pin_model
+        self.data = self.model.createData()
+        self.damping = damping
+        self.tol = tol
+        self.max_iter = max_iter
+        self.sole = {s: robot.pin_frame(rb.SOLE_SITES[s]) for s in rb.SIDES}
+        self.root = self.model.getJointId(rb.ROOT)
+        self.fixed_idx = {n: robot.pin_q_index(n)
+                          for n in ("left_toe", "right_toe", "waist_yaw", "waist_roll")}
+        self.eye = np.eye(18)
+        self.knees = [robot.pin_q_index(f"{s}_knee") for s in rb.SIDES]
+        self.cols = np.array(list(range(6)) + [
+            robot.pin_v_index(rb.leg_joint(s, j)) for s in rb.SIDES for j in ACTIVE_LEG])
+
+    def _errors(self, q, tg: PoseTargets, with_jac: bool):
+        m, d = self.model, self.data
+        if with_jac:
+            pin.computeJointJacobians(m, d, q)
+        else:
+            pin.forwardKinematics(m, d, q)
+        pin.updateFramePlacements(m, d)
+        com = pin.centerOfMass(m, d, q, False)
+        e = np.zeros(18)
+        J = np.zeros((18, m.nv)) if with_jac else None
+        for i, s in enumerate(rb.SIDES):
+            oMf = d.oMf[self.sole[s]]
+            e[6 * i:6 * i + 3] = tg.foot_pos[s] - oMf.translation
+            e[6 * i + 3:6 * i + 6] = pin.log3(tg.foot_rot[s] @ oMf.rotation.T)
+            if with_jac:
+                J[6 * i:6 * i + 6] = pin.getFrameJacobian(
+                    m, d, self.sole[s], pin.LOCAL_WORLD_ALIGNED)
+        oMp = d.oMi[self.root]
+        e[12:15] = pin.log3(tg.pelvis_rot @ oMp.rotation.T)
+        e[15] = tg.pelvis_z - oMp.translation[2]
+        e[16:18] = tg.com_xy - com[:2]
+        if with_jac:
+            Jp = pin.getJointJacobian(m, d, self.root, pin.LOCAL_WORLD_ALIGNED)
+            J[12:15] = Jp[3:6]
+            J[15] = Jp[2]
+            J[16:18] = pin.jacobianCenterOfMass(m, d, q, False)[:2]
+        return e, J, com
+
+    _POS = np.r_[0:3, 6:9, 15:18]
+
+    @classmethod
+    def _residuals(cls, e):
+        pos = float(np.abs(e[cls._POS]).max())
+        rot = float(np.sqrt((e[[3, 4, 5, 9, 10, 11, 12, 13, 14]].reshape(3, 3) ** 2)
+                            .sum(axis=1).max()))
+        return pos, rot
+
+    def solve(self, q0: np.ndarray, tg: PoseTargets):
+        """Returns (q, pos_residual, rot_residual, iterations, com)."""
+        q = q0.copy()
+        for name, val in tg.fixed.items():
+            q[self.fixed_idx[name]] = val
+        v = np.zeros(self.model.nv)
+        it = 0
+        while True:
+            e, J, com = self._errors(q, tg, with_jac=True)
+            pos, rot = self._residuals(e)
+            if max(pos, rot) < self.tol or it >= self.max_iter:
+                return q, pos, rot, it, com
+            Jc = J[:, self.cols]
+            lam = self.damping + 1e-2 * float(e @ e)   # Levenberg-Marquardt style
+            dq = Jc.T @ np.linalg.solve(Jc @ Jc.T + lam * self.eye, e)
+            nrm = np.abs(dq).max()
+            if nrm > 0.2:
+                dq *= 0.2 / nrm
+            v[:] = 0.0
+            v[self.cols] = dq
+            q = pin.integrate(self.model, q, v)
+            # stay on the knee-forward branch (the straight knee is singular)
+            q[self.knees] = np.maximum(q[self.knees], 1e-3)
+            it += 1
+
+    def solve_plan(self, plan: GaitPlan, q0: np.ndarray | None = None,
+                   q_init: np.ndarray | None = None) -> IKResult:
+        """Solve every sample of ``plan``; warm start from the previous
+        sample, or from ``q_init[k]`` (e.g. a previous pass) if given."""
+        n = len(plan.t)
+        nq = self.model.nq
+        Q = np.zeros((n, nq))
+        com = np.zeros((n, 3))
+        pres = np.zeros(n)
+        rres = np.zeros(n)
+        its = np.zeros(n, dtype=int)
+        q = standing_guess(self.robot, plan.pelvis_z[0]) if q0 is None else q0.copy()
+        for k in range(n):
+            tg = plan_targets(plan, k)
+            if q_init is not None:
+                q = q_init[k]
+            elif k >= 2:   # first-order prediction from the last two solutions
+                q = pin.integrate(self.model, Q[k - 1],
+                                  pin.difference(self.model, Q[k - 2], Q[k - 1]))
+            q, pres[k], rres[k], its[k], com[k] = self.solve(q, tg)
+            Q[k] = q
+        return IKResult(t=plan.t.copy(), q=Q, qpos=rb.qpos_pin_to_mj(Q), com=com,
+                        pos_residual=pres, rot_residual=rres, iterations=its)
+
+
+def plan_targets(plan: GaitPlan, k: int) -> PoseTargets:
+    fixed = {f"{s}_toe": plan.toe_angle[s][k] for s in rb.SIDES}
+    fixed.update({n: a[k] for n, a in plan.waist.items()})
+    return PoseTargets(
+        foot_pos={s: plan.foot_pos[s][k] for s in rb.SIDES},
+        foot_rot={s: plan.foot_rot[s][k] for s in rb.SIDES},
+        pelvis_rot=plan.pelvis_rot[k], pelvis_z=float(plan.pelvis_z[k]),
+        com_xy=plan.com[k], fixed=fixed)
+
+
+def standing_guess(robot: rb.Robot, pelvis_z: float, knee: float = 0.15) -> np.ndarray:
+    """A bent-knee standing configuration to start the IK from."""
+    q = pin.neutral(robot.pin_model)
+    q[2] = pelvis_z
+    for s in rb.SIDES:
+        q[robot.pin_q_index(f"{s}_hip_pitch")] = knee / 2
+        q[robot.pin_q_index(f"{s}_knee")] = knee
+        q[robot.pin_q_index(f"{s}_ankle_pitch")] = knee / 2
+    return q
+
+
+def standing_com(robot: rb.Robot, pelvis_z: float, knee: float):
+    """Solve a symmetric standing pose with the given knee flexion; return
+    (q, com) (used for the LIPM height and the pelvis-CoM offset)."""
+    from .gait import SOLE, leg_reach
+    m = robot.pin_model
+    d = m.createData()
+    q = standing_guess(robot, pelvis_z, knee)
+    # feet flat under the hips, pelvis height from the leg reach
+    thigh, shank = 0.369, 0.370
+    q[2] = -SOLE[2] + leg_reach(thigh, shank, knee) + 0.084
+    h = knee / 2
+    for s in rb.SIDES:
+        q[robot.pin_q_index(f"{s}_hip_pitch")] = h
+        q[robot.pin_q_index(f"{s}_ankle_pitch")] = knee - h
+    com = pin.centerOfMass(m, d, q).copy()
+    return q, com
+
+
+def solve_gait(robot: rb.Robot, params, coarse_dt: float = 0.02):
+    """Gait plan + IK for ``params`` (a GaitParams).
+
+    The pelvis height plan needs the pelvis horizontal trajectory, which the
+    IK produces from the CoM target, so this is a fixed-point iteration: two
+    coarse passes (``coarse_dt``; the first with a conservative knee_min of
+    12 deg) give the pelvis xy, then two passes at ``params.dt``, each using
+    the pelvis xy of the previous one (the pelvis xy change shrinks about 8x
+    per pass; the last change is reported as ``info["pelvis_xy_change"]``).
+    Returns (plan, IKResult, info dict)."""
+    from dataclasses import replace as _replace
+    from . import gait as gt
+    q_st, com_st = standing_com(robot, 0.88, params.knee_min)
+    zc = float(com_st[2])
+    off = q_st[:2] - com_st[:2]
+    solver = WholeBodyIK(robot)
+    hips = hip_offsets(robot)
+    pA = _replace(params, dt=coarse_dt, knee_min=max(params.knee_min, np.deg2rad(12)))
+    planA = gt.plan_gait(pA, zc, hip_offset=hips, com_offset_xy=-off)
+    resA = solver.solve_plan(planA)
+    pB = _replace(params, dt=coarse_dt)
+    planB = gt.plan_gait(pB, zc, hip_offset=hips, pelvis_from_com=resA.q[:, :2])
+    resB = solver.solve_plan(planB, resA.q[0])
+    plan = gt.plan_gait(params, zc, hip_offset=hips)
+    pxy = np.stack([np.interp(plan.t, planB.t, resB.q[:, i]) for i in range(2)], axis=1)
+    plan = gt.with_pelvis_xy(plan, pxy, hips, 0.369, 0.370)
+    res = solver.solve_plan(plan, resB.q[0])
+    plan = gt.with_pelvis_xy(plan, res.q[:, :2], hips, 0.369, 0.370)
+    res2 = solver.solve_plan(plan, q_init=res.q)
+    change = float(np.abs(res2.q[:, :2] - res.q[:, :2]).max())
+    return plan, res2, {"com_height": zc, "pelvis_xy_change": change}
+
+
+def hip_offsets(robot: rb.Robot) -> dict:
+    """Hip centre (hip yaw joint) positions in the pelvis frame."""
+    m = robot.mj_model
+    return {s: m.body_pos[robot.body_id(f"{s}_hip_yaw_link")].copy() for s in rb.SIDES}

@@ -1,0 +1,75 @@
+"""Gait planner and whole-body IK reach their targets."""
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from hydrobiped import gait, ik
+from hydrobiped import robot as rb
+
+
+@pytest.fixture(scope="module")
+def solved():
+    r = rb.load_robot()
+    p = gait.GaitParams(steps=4)
+    plan, res, info = ik.solve_gait(r, p)
+    return r, p, plan, res, info
+
+
+def test_ik_residuals_below_target(solved):
+    r, p, plan, res, info = solved
+    assert res.max_pos_residual < 1e-3
+    assert res.max_rot_residual < 1e-2
+    assert res.pos_residual.mean() < 1e-5
+    assert info["pelvis_xy_change"] < 5e-3
+
+
+def test_ik_solution_matches_targets_by_fk(solved):
+    """Independent check: FK of the solved q against the plan."""
+    r, p, plan, res, info = solved
+    m = r.pin_model
+    d = m.createData()
+    worst_p, worst_r = 0.0, 0.0
+    for k in range(0, len(plan.t), 7):
+        q = res.q[k]
+        pin.framesForwardKinematics(m, d, q)
+        for s in rb.SIDES:
+            oMf = d.oMf[r.pin_frame(rb.SOLE_SITES[s])]
+            worst_p = max(worst_p, np.abs(oMf.translation - plan.foot_pos[s][k]).max())
+            worst_r = max(worst_r, np.linalg.norm(pin.log3(oMf.rotation.T @ plan.foot_rot[s][k])))
+        com = pin.centerOfMass(m, d, q)
+        worst_p = max(worst_p, np.abs(com[:2] - plan.com[k]).max(), abs(q[2] - plan.pelvis_z[k]))
+    assert worst_p < 1e-3 and worst_r < 1e-2
+
+
+def test_stretched_knee_plan(solved):
+    r, p, plan, res, info = solved
+    for s in rb.SIDES:
+        knee = np.rad2deg(res.q[:, r.pin_q_index(f"{s}_knee")])
+        support = plan.contact[s] & (plan.foot_pitch[s] <= 1e-4)
+        assert knee[support].max() < 10.0          # stretched knee in stance
+        assert knee[support].min() > 1.0           # but never locked straight
+        assert knee[~plan.contact[s]].max() > 30.0  # swing leg folds
+
+
+def test_heel_contact_toe_off_and_waist(solved):
+    r, p, plan, res, info = solved
+    pitch = np.rad2deg(plan.foot_pitch["left"])
+    assert pitch.min() < -0.9 * np.rad2deg(p.heel_strike_angle)   # toe up at heel contact
+    assert pitch.max() > 0.9 * np.rad2deg(p.toe_off_angle)        # heel up at toe-off
+    assert np.abs(np.rad2deg(plan.pelvis_yaw)).max() > 4.0
+    np.testing.assert_allclose(plan.waist["waist_yaw"], -plan.pelvis_yaw)
+    # trunk stays upright: pelvis rotation times waist rotation = identity
+    k = int(np.argmax(np.abs(plan.pelvis_yaw)))
+    Rt = plan.pelvis_rot[k] @ gait.rot_z(-plan.pelvis_yaw[k]) @ gait.rot_x(-plan.pelvis_roll[k])
+    np.testing.assert_allclose(Rt, np.eye(3), atol=1e-12)
+
+
+def test_preview_control_tracks_zmp():
+    p = gait.GaitParams(steps=6)
+    plan = gait.plan_gait(p, 0.84)
+    _, _, zmp = gait.preview_com(plan.zmp_ref, p.dt, 0.84, p.preview_time)
+    err = np.abs(zmp - plan.zmp_ref).max()
+    assert err < 0.02
+    # the CoM ends over the centre of the final feet
+    assert abs(plan.com[-1, 1]) < 0.005
+    assert abs(plan.com[-1, 0] - (p.steps - 1) * p.step_length) < 0.02

@@ -1,0 +1,59 @@
+"""Short walk with servo hips: no fall, stretched knee, determinism."""
+import mujoco
+import numpy as np
+import pytest
+
+from hydrobiped import walk
+
+
+@pytest.fixture(scope="module")
+def short_walk():
+    return walk.run_walk(steps=4)
+
+
+def test_short_walk_does_not_fall(short_walk):
+    r = short_walk
+    assert not r.fell
+    assert r.steps_completed == 4
+    # 4 steps of 0.25 m, the last one a closing step: 0.75 m of CoM travel
+    assert 0.6 < r.distance_m < 0.85
+
+
+def test_short_walk_stretched_knee_and_tracking(short_walk):
+    r = short_walk
+    assert r.knee_stance_max_flexion_deg < 10.0
+    assert r.ik_max_pos_residual_m < 1e-3
+    assert r.ik_max_rot_residual_rad < 1e-2
+    for s in ("left", "right"):
+        assert r.hip_pitch_max_err_deg[s] < 3.0
+        assert r.hip_pitch_rms_err_deg[s] < 1.0
+    assert r.realtime_factor > 2.0  # whole pipeline; 20 steps give more (see report)
+
+
+def test_time_series_shapes(short_walk):
+    r = short_walk
+    n = len(r.time)
+    assert r.qpos.shape == (n, 23)
+    assert r.hip_demand.shape == r.hip_actual.shape == (n, 2)
+    assert r.foot_force.shape == r.zmp.shape == (n, 2)
+    # the feet carry the weight on average (63.9 kg * 9.81)
+    assert abs(r.foot_force.sum(axis=1)[500:].mean() - 63.902 * 9.81) < 30.0
+
+
+def test_pluggable_hip_actuator_is_called_and_run_is_pure():
+    calls = []
+
+    class Recording(walk.ServoHipActuator):
+        def reset(self):
+            calls.clear()
+
+        def torque(self, side, t, theta, omega, theta_demand, omega_demand, dt):
+            calls.append(side)
+            return super().torque(side, t, theta, omega, theta_demand, omega_demand, dt)
+
+    a = walk.run_walk(steps=1, hip_actuator=Recording())
+    n = len(a.time)
+    assert calls.count("left") == n and calls.count("right") == n
+    b = walk.run_walk(steps=1, hip_actuator=Recording())
+    np.testing.assert_array_equal(a.qpos, b.qpos)
+    assert mujoco.get_mjcb_control() is None
