@@ -9,6 +9,7 @@ import numpy as np
 
 from .bench import poppet_switches, simulate, static_state, valves_closed_inputs
 from .dataset import write_dataset
+from .errors import UserError
 from .params import load_model
 
 HELP = "run a reference-bench experiment"
@@ -54,12 +55,140 @@ def _valves_closed(args) -> int:
     return 0
 
 
-CASES = {"valves-closed": _valves_closed}
+def _record(args, runlog) -> None:
+    if not getattr(args, "record", None):
+        return
+    try:
+        from .recording import record_run
+    except ImportError as exc:
+        raise UserError(f"--record: the recorder (hydrobiped.recording.record_run) is not "
+                        f"available in this build ({exc})") from None
+    record_run(runlog, args.record)
+    print(f"recorded {args.record}", file=sys.stderr)
+
+
+def _models(args):
+    model = load_model(args.model)
+    ctrl_model = load_model(args.controller_model) if args.controller_model else model
+    from .controllers import load_controller_params
+    return model, ctrl_model, load_controller_params(args.controller_params)
+
+
+def _tracking(args) -> int:
+    """One tracking case (sine-0.25, sine-0.5, walking) with every controller."""
+    from . import experiments as ex
+    model, ctrl_model, params = _models(args)
+    names = ex.CONTROLLER_NAMES if args.controller == "all" else (args.controller,)
+    res, runs = {}, {}
+    for name in names:
+        r = ex.run_case(args.case, name, model=model, ctrl_model=ctrl_model, params=params,
+                        seed=args.seed)
+        r.meta["argv"] = " ".join(getattr(args, "argv", []))
+        runs[name] = r
+        res[f"{name}_max_err_deg"] = r.summary["max_err_deg"]
+        res[f"{name}_rms_err_deg"] = r.summary["rms_err_deg"]
+    if args.record:
+        _record(args, runs["proposed" if "proposed" in runs else names[0]])
+    if args.out:
+        r = runs["proposed" if "proposed" in runs else names[0]]
+        j = r.joints["hip"]
+        write_dataset(args.out, {
+            "time_s": r.t, "pump_speed_cmd_rpm": j.pump_speed_cmd, "p_a_mpa": j.p_a / 1e6,
+            "p_b_mpa": j.p_b / 1e6, "valve_1a_cmd": j.valve_1a, "valve_1b_cmd": j.valve_1b,
+            "p_cap_mpa": j.p_cap / 1e6, "p_rod_mpa": j.p_rod / 1e6,
+            "joint_deg": np.degrees(j.theta), "joint_demand_deg": np.degrees(j.theta_demand),
+            "pump_speed_rpm": j.pump_speed, "pfcv_y_mm": j.poppet_y * 1e3},
+            sidecar={"rig": "reference-bench", "joint0_deg": float(np.degrees(j.theta[0])),
+                     "pfcv_y0_mm": float(j.poppet_y[0] * 1e3),
+                     "description": f"hydrobiped bench {args.case} ({r.meta['controller']})"})
+    if args.json:
+        print(json.dumps({"cases": {args.case: res}}, indent=2))
+        return 0
+    c = ex.CASES[args.case]
+    print(f"{args.case}: {c.description}; error scored over t = {c.window[0]:.2f}..{c.window[1]:.2f} s")
+    for name in names:
+        print(f"  {name:<9} max {res[name + '_max_err_deg']:6.2f} deg   "
+              f"rms {res[name + '_rms_err_deg']:6.2f} deg   ({runs[name].meta['controller_label']})")
+    if args.case in ex.PAPER:
+        b, p = ex.PAPER[args.case]
+        print(f"  paper     baseline {b:.1f} deg, proposed {p:.1f} deg")
+    return 0
+
+
+def _all(args) -> int:
+    """The table of every tracking case."""
+    from . import experiments as ex
+    model, ctrl_model, params = _models(args)
+    out = ex.bench_all(model=model, ctrl_model=ctrl_model, params=params, seed=args.seed)
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    print(f"{'case':<10} | {'baseline':>8} | {'proposed':>8} | {'improved':>8} | "
+          f"{'paper baseline':>14} | {'paper proposed':>14}   (max error, deg)")
+    for c, e in out["cases"].items():
+        print(f"{c:<10} | {e['baseline_max_err_deg']:8.2f} | {e['proposed_max_err_deg']:8.2f} | "
+              f"{e['improved_max_err_deg']:8.2f} | {e['paper_baseline_max_err_deg']:14.1f} | "
+              f"{e['paper_proposed_max_err_deg']:14.1f}")
+    print("rms error, deg: " + "; ".join(
+        f"{c} {e['baseline_rms_err_deg']:.2f}/{e['proposed_rms_err_deg']:.2f}/"
+        f"{e['improved_rms_err_deg']:.2f}" for c, e in out["cases"].items()))
+    return 0
+
+
+def _tune(args) -> int:
+    """Sweep eq. 11's V0/K over the paper's range on sine-0.25."""
+    from . import experiments as ex
+    model, _, _ = _models(args)
+    out = ex.tune_v0k(model=model, progress=ex.stderr_progress)
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    print(f"tune-v0k on {out['case']} ({out['controller']}): V0/K mm^3/MPa -> max / rms error deg")
+    for c in out["curve"]:
+        print(f"  {c['v0_over_k_mm3_per_mpa']:7.1f}  {c['max_err_deg']:7.3f}  {c['rms_err_deg']:7.3f}")
+    print(f"optimum {out['optimum_v0_over_k_mm3_per_mpa']:.1f} mm^3/MPa "
+          f"(max error {out['optimum_max_err_deg']:.3f} deg); paper 86.7")
+    return 0
+
+
+def _robust(args) -> int:
+    """Errors under plant/controller mismatch, seeded samples."""
+    from . import experiments as ex
+    model, _, _ = _models(args)
+    out = ex.robustness(samples=args.samples, seed=args.seed or 1, model=model,
+                        progress=ex.stderr_progress)
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    print(f"robustness: {out['samples']} samples, poppet mass/friction and bulk modulus "
+          f"x U(0.7, 1.3), pressure noise {out['pressure_noise_mpa']} MPa; max error deg "
+          "median / worst")
+    print(f"{'case':<10} | {'baseline':>13} | {'proposed':>13} | {'improved':>13}")
+    for c, e in out["cases"].items():
+        cells = [f"{e[k + '_max_err_deg_median']:5.2f} / {e[k + '_max_err_deg_worst']:5.2f}"
+                 for k in ex.CONTROLLER_NAMES]
+        print(f"{c:<10} | " + " | ".join(cells))
+    return 0
+
+
+CASES = {"valves-closed": _valves_closed, "sine-0.25": _tracking, "sine-0.5": _tracking,
+         "walking": _tracking, "all": _all, "tune-v0k": _tune, "robustness": _robust}
 
 
 def add_arguments(p):
     p.add_argument("case", choices=list(CASES) , help="experiment to run")
     p.add_argument("--model", help="model file (default models/reference_bench.toml)")
+    p.add_argument("--controller-model", help="the controllers' own model file "
+                   "(default: the plant's)")
+    p.add_argument("--controller-params", help="controller gains file "
+                   "(default models/controller.toml)")
+    p.add_argument("--controller", default="all",
+                   choices=["all", "baseline", "proposed", "improved"],
+                   help="tracking cases: which controller (default all)")
+    p.add_argument("--seed", type=int, default=0, help="sensor-noise seed")
+    p.add_argument("--samples", type=int, default=20, help="robustness: number of samples")
+    p.add_argument("--record", metavar="FILE.rrd",
+                   help="tracking cases: record the run (proposed controller) to Rerun")
     p.add_argument("--out", help="write the run's signals as a dataset CSV (SPEC 3 columns)")
     p.add_argument("--duration", type=float, default=12.0, help="valves-closed: duration, s")
     p.add_argument("--json", action="store_true", help="print the result as JSON")

@@ -1,0 +1,292 @@
+"""Closed-loop experiments on the reference bench (the paper's Section III).
+
+A run: the plant :class:`~hydrobiped.circuit.Circuit` (its own model), a
+:class:`~hydrobiped.sensors.SensorModel` (seeded) and a controller (its own
+model, by default the same file) stepped at the control period (1 ms); every
+sample is logged into a :class:`~hydrobiped.runlog.RunLog`.
+
+Cases (``CASES``): ``sine-0.25`` and ``sine-0.5`` (20 deg amplitude sine,
+0.25 / 0.5 Hz) and ``walking`` (:func:`walking_hip_pitch`).  Each run starts
+at rest at the demand's initial angle (SPEC 3 initial state), runs one
+settling period (one sine period / one gait cycle of two steps) and scores
+the joint error over the next ``periods`` periods (3 sine periods, 2 gait
+cycles = 4 steps for walking).
+
+Studies: :func:`bench_all` (the table of the paper's Section III-C),
+:func:`tune_v0k` (eq. 11's V0/K sweep on sine-0.25), :func:`robustness`
+(plant-versus-controller mismatch).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .bench import static_state
+from .circuit import Circuit, Z_N, Z_PA, Z_PB, Z_PC, Z_PR, Z_TH, Z_Y
+from .controllers import ControllerParams, Demand, load_controller_params, make_controller
+from .linkage import kinematics
+from .params import Model
+from .runlog import JointLog, RunLog, error_stats
+from .sensors import SensorModel
+
+__all__ = [
+    "CASES", "PAPER", "Case", "walking_hip_pitch", "run_case", "case_errors",
+    "bench_all", "tune_v0k", "robustness", "CONTROLLER_NAMES", "mismatch_sample",
+]
+
+CONTROLLER_NAMES = ("baseline", "proposed", "improved")
+
+# The paper's Section III-C maximum errors, degrees: (without, with proposed system)
+PAPER = {"sine-0.25": (2.8, 0.8), "sine-0.5": (2.4, 0.9), "walking": (4.1, 1.6)}
+
+# -- demand patterns ------------------------------------------------------------
+
+STEP_TIME = 0.96            # s per step (0.06 s double + 0.90 s single support)
+GAIT_CYCLE = 2 * STEP_TIME  # 1.92 s
+# Hip pitch (flexion positive), deg, Fourier series in the gait phase s = t / 1.92 s
+# (s = 0 at heel strike of this leg).  Least-squares 3-harmonic fit of a periodic
+# spline through human/WABIAN-2R-like key points: +20 deg at heel strike, steady
+# extension through stance to -12 deg at s ~ 0.55 (toe-off), fast flexion in swing
+# to +22 deg at s ~ 0.9, slight extension before the next heel strike.
+_WALK_C0 = 7.0
+_WALK_A = (16.0, -2.3, -0.8)    # cos(2 pi k s)
+_WALK_B = (0.0, -3.2, 0.7)      # sin(2 pi k s)
+
+
+def walking_hip_pitch(t: float) -> tuple[float, float, float]:
+    """(theta rad, omega rad/s, alpha rad/s^2) of the walking hip-pitch
+    pattern: period 1.92 s (2 steps of 0.96 s), range about +22/-12 deg,
+    smooth (a 3-harmonic Fourier series)."""
+    w = 2.0 * math.pi / GAIT_CYCLE
+    th, om, al = _WALK_C0, 0.0, 0.0
+    for k in range(3):
+        kw = (k + 1) * w
+        c, s = math.cos(kw * t), math.sin(kw * t)
+        a, b = _WALK_A[k], _WALK_B[k]
+        th += a * c + b * s
+        om += kw * (-a * s + b * c)
+        al += -kw * kw * (a * c + b * s)
+    d = math.pi / 180.0
+    return th * d, om * d, al * d
+
+
+def _sine(freq: float, amp_deg: float = 20.0):
+    a = math.radians(amp_deg)
+    w = 2.0 * math.pi * freq
+
+    def f(t: float):
+        return a * math.sin(w * t), a * w * math.cos(w * t), -a * w * w * math.sin(w * t)
+    return f
+
+
+@dataclass(frozen=True)
+class Case:
+    name: str
+    demand: object          # t -> (theta, omega, alpha)
+    period: float           # s: settling time = one period
+    periods: int            # scored periods
+    description: str
+
+    @property
+    def duration(self) -> float:
+        return self.period * (1 + self.periods)
+
+    @property
+    def window(self) -> tuple[float, float]:
+        return (self.period, self.duration)
+
+
+CASES = {
+    "sine-0.25": Case("sine-0.25", _sine(0.25), 4.0, 3, "20 deg sine, 0.25 Hz"),
+    "sine-0.5": Case("sine-0.5", _sine(0.5), 2.0, 3, "20 deg sine, 0.5 Hz"),
+    "walking": Case("walking", walking_hip_pitch, GAIT_CYCLE, 2,
+                    "WABIAN-like hip pitch, 0.96 s/step (4 steps scored)"),
+}
+
+# -- one run --------------------------------------------------------------------
+
+
+def _initial_poppet(model: Model, theta0: float) -> float:
+    """SPEC 3 initial poppet position the controller is told (known start)."""
+    return model.pfcv.stroke if theta0 < 0.0 else 0.0
+
+
+def run_case(case: str | Case, controller: str = "proposed", model: Model | None = None,
+             ctrl_model: Model | None = None, params: ControllerParams | None = None,
+             seed: int = 0, dt: float | None = None, sensor_model: Model | None = None,
+             ) -> RunLog:
+    """Run one closed-loop bench case; returns the :class:`RunLog`.
+
+    ``model``: the plant; ``ctrl_model``: the controller's own model
+    (default: the plant's); ``sensor_model``: whose ``[sensors]`` section
+    is used (default: the plant's model); ``seed``: sensor noise.
+    """
+    from .params import load_model
+    c = CASES[case] if isinstance(case, str) else case
+    model = model or load_model()
+    ctrl_model = ctrl_model or model
+    params = params or load_controller_params()
+    dt = dt or model.integration.control_period
+    n = int(round(c.duration / dt)) + 1
+    plant = Circuit(model)
+    th0, _, _ = c.demand(0.0)
+    z0 = static_state(model, th0)
+    plant.z[:] = z0
+    sens = SensorModel(sensor_model or model, seed)
+    ctrl = make_controller(controller, ctrl_model, params)
+    ctrl.reset(_initial_poppet(ctrl_model, th0))
+    log = JointLog.empty(n)
+    t = np.arange(n) * dt
+    cols = np.empty((n, 15))
+    z = plant.z
+    g, P = plant.g, plant.P
+    from .circuit import cylinder_force
+    demand_f = c.demand
+    dem = Demand(0.0)
+    for k in range(n):
+        tk = k * dt
+        th_d, om_d, al_d = demand_f(tk)
+        dem.theta, dem.omega, dem.alpha = th_d, om_d, al_d
+        s = sens.read(tk, z)
+        cmd = ctrl.step(s, dem, dt)
+        x, dxdth, *_ = kinematics(g, z[Z_TH])
+        row = cols[k]
+        row[0] = z[Z_PA]
+        row[1] = z[Z_PB]
+        row[2] = z[Z_PC]
+        row[3] = z[Z_PR]
+        row[4] = z[Z_Y]
+        row[5] = cmd.y_pred
+        row[6] = cmd.mode
+        row[7] = cmd.n_cmd
+        row[8] = z[Z_N]
+        row[9] = cmd.valve_1a
+        row[10] = cmd.valve_1b
+        row[11] = x
+        row[12] = cylinder_force(P, x, dxdth * z[8], z[Z_PC], z[Z_PR])
+        row[13] = th_d
+        row[14] = z[Z_TH]
+        plant.step(cmd.n_cmd, cmd.valve_1a, cmd.valve_1b, dt)
+    names = ("p_a", "p_b", "p_cap", "p_rod", "poppet_y", "poppet_y_pred", "mode",
+             "pump_speed_cmd", "pump_speed", "valve_1a", "valve_1b", "x", "force",
+             "theta_demand", "theta")
+    for j, nm in enumerate(names):
+        setattr(log, nm, cols[:, j].copy())
+    log.mode = cols[:, 6].astype(np.int8)
+    run = RunLog(kind="bench", t=t, joints={"hip": log}, window=c.window,
+                 meta={"case": c.name, "controller": controller, "seed": seed,
+                       "description": c.description, "controller_label": ctrl.label,
+                       "model": model.source, "controller_model": ctrl_model.source})
+    mx, rms = error_stats(t, log.error, c.window)
+    run.summary = {"max_err_deg": mx, "rms_err_deg": rms,
+                   "pressure_mode_fraction": float(np.mean(log.mode == 1))}
+    return run
+
+
+def case_errors(case: str, controllers=CONTROLLER_NAMES, **kw) -> dict:
+    """{controller_max_err_deg, controller_rms_err_deg} for one case."""
+    out = {}
+    for name in controllers:
+        r = run_case(case, name, **kw)
+        out[f"{name}_max_err_deg"] = r.summary["max_err_deg"]
+        out[f"{name}_rms_err_deg"] = r.summary["rms_err_deg"]
+    return out
+
+
+def bench_all(cases=tuple(PAPER), **kw) -> dict:
+    """``{"cases": {CASE: {...errors...}}}`` with the paper's figures."""
+    res = {}
+    for c in cases:
+        e = case_errors(c, **kw)
+        e["paper_baseline_max_err_deg"], e["paper_proposed_max_err_deg"] = PAPER[c]
+        res[c] = e
+    return {"cases": res}
+
+
+# -- studies --------------------------------------------------------------------
+
+V0K_RANGE = (56.8, 160.9)   # mm^3/MPa, the paper's a-priori range
+
+
+def tune_v0k(values=None, case: str = "sine-0.25", controller: str = "proposed",
+             model: Model | None = None, progress=None) -> dict:
+    """Sweep eq. 11's V0/K (mm^3/MPa) on ``case``; returns the error curve
+    and the value with the least maximum error."""
+    from .params import load_model
+    model = model or load_model()
+    base = load_controller_params()
+    if values is None:
+        values = np.round(np.linspace(V0K_RANGE[0], V0K_RANGE[1], 12), 1)
+    curve = []
+    for i, v in enumerate(values):
+        p = base.replace(**{"pressure_mode.v0_over_k": float(v) * 1e-15})
+        r = run_case(case, controller, model=model, params=p)
+        curve.append({"v0_over_k_mm3_per_mpa": float(v),
+                      "max_err_deg": r.summary["max_err_deg"],
+                      "rms_err_deg": r.summary["rms_err_deg"]})
+        if progress:
+            progress(f"tune-v0k {i + 1}/{len(values)}: V0/K {v:.1f} -> max "
+                     f"{r.summary['max_err_deg']:.3f} deg")
+    best = min(curve, key=lambda c: c["max_err_deg"])
+    return {"case": case, "controller": controller, "curve": curve,
+            "optimum_v0_over_k_mm3_per_mpa": best["v0_over_k_mm3_per_mpa"],
+            "optimum_max_err_deg": best["max_err_deg"], "paper_optimum": 86.7}
+
+
+def mismatch_sample(model: Model, rng: np.random.Generator, spread: float = 0.3,
+                    pressure_noise: float = 0.02e6) -> tuple[Model, Model]:
+    """(plant, sensor model) of one robustness sample: the plant's poppet mass,
+    poppet friction and bulk modulus each scaled by an independent factor
+    uniform in [1 - spread, 1 + spread]; the sensors get white pressure noise
+    (default 0.02 MPa).  The controller keeps the nominal model."""
+    fm, ff, fk = rng.uniform(1.0 - spread, 1.0 + spread, 3)
+    plant = model.replace(**{"pfcv.mass": model.pfcv.mass * fm,
+                             "pfcv.friction": model.pfcv.friction * ff,
+                             "oil.bulk_modulus": model.oil.bulk_modulus * fk})
+    sensor = model.replace(**{"sensors.pressure_noise": pressure_noise})
+    return plant, sensor
+
+
+def robustness(samples: int = 20, seed: int = 1, cases=tuple(PAPER),
+               controllers=CONTROLLER_NAMES, model: Model | None = None,
+               progress=None) -> dict:
+    """Errors under plant/controller mismatch over ``samples`` seeded samples
+    (:func:`mismatch_sample`): per case and controller the median and worst
+    maximum error and RMS error."""
+    from .params import load_model
+    model = model or load_model()
+    rng = np.random.default_rng(seed)
+    draws = [mismatch_sample(model, rng) for _ in range(samples)]
+    res = {c: {k: [] for k in controllers} for c in cases}
+    rms = {c: {k: [] for k in controllers} for c in cases}
+    t0 = time.perf_counter()
+    for i, (plant, sens) in enumerate(draws):
+        for c in cases:
+            for k in controllers:
+                r = run_case(c, k, model=plant, ctrl_model=model, sensor_model=sens,
+                             seed=seed * 1000 + i)
+                res[c][k].append(r.summary["max_err_deg"])
+                rms[c][k].append(r.summary["rms_err_deg"])
+        if progress:
+            progress(f"robustness sample {i + 1}/{samples} "
+                     f"({time.perf_counter() - t0:.0f} s)")
+    out = {}
+    for c in cases:
+        out[c] = {}
+        for k in controllers:
+            a, b = np.array(res[c][k]), np.array(rms[c][k])
+            out[c][f"{k}_max_err_deg_median"] = float(np.median(a))
+            out[c][f"{k}_max_err_deg_worst"] = float(np.max(a))
+            out[c][f"{k}_rms_err_deg_median"] = float(np.median(b))
+            out[c][f"{k}_rms_err_deg_worst"] = float(np.max(b))
+    return {"samples": samples, "seed": seed, "spread": 0.3, "pressure_noise_mpa": 0.02,
+            "cases": out}
+
+
+def stderr_progress(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)

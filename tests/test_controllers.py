@@ -1,0 +1,130 @@
+"""Controllers: sensors only, determinism, parameter file, per-step contract."""
+import math
+
+import numpy as np
+import pytest
+
+from hydrobiped.circuit import Circuit, Z_Y, Z_YD
+from hydrobiped.bench import static_state
+from hydrobiped.controllers import (CONTROLLERS, Demand, load_controller_params,
+                                    make_controller)
+from hydrobiped.params import ModelFileError, load_model
+from hydrobiped.poppet import PoppetPredictor
+from hydrobiped.sensors import SensorModel, Sensors
+
+
+def _closed_loop(name, garbage=False, steps=1500):
+    """Run a controller on the plant; optionally scramble the plant's poppet
+    state *after* the sensors were read (same sensor readings, garbage
+    internal state) -- the controller output must not change."""
+    m = load_model()
+    plant = Circuit(m)
+    plant.z[:] = static_state(m, 0.0)
+    sens = SensorModel(m, 0)
+    ctrl = make_controller(name, m)
+    ctrl.reset(0.0)
+    rng = np.random.default_rng(7)
+    out, readings = [], []
+    for k in range(steps):
+        t = k * 1e-3
+        s = sens.read(t, plant.z)
+        readings.append(s)
+        if garbage:
+            saved = plant.z[Z_Y], plant.z[Z_YD]
+            plant.z[Z_Y], plant.z[Z_YD] = rng.uniform(-1e3, 1e3), rng.uniform(-1e3, 1e3)
+        w = 2 * math.pi * 0.5
+        c = ctrl.step(s, Demand(0.35 * math.sin(w * t), 0.35 * w * math.cos(w * t),
+                                -0.35 * w * w * math.sin(w * t)), 1e-3)
+        if garbage:
+            plant.z[Z_Y], plant.z[Z_YD] = saved
+        out.append((c.n_cmd, c.valve_1a, c.valve_1b, c.mode, c.y_pred))
+        plant.step(c.n_cmd, c.valve_1a, c.valve_1b, 1e-3)
+    return np.array(out), readings
+
+
+@pytest.mark.parametrize("name", list(CONTROLLERS))
+def test_controller_sees_sensors_only(name):
+    a, _ = _closed_loop(name, garbage=False)
+    b, _ = _closed_loop(name, garbage=True)
+    np.testing.assert_array_equal(a, b)
+
+
+def test_sensor_record_has_no_poppet():
+    fields = set(Sensors.__slots__)
+    assert fields == {"t", "p_a", "p_b", "p_cap", "p_rod", "theta", "n"}
+
+
+def test_controller_replay_from_sensor_log_only():
+    """Feeding the logged sensor readings to a fresh controller reproduces
+    its commands exactly: nothing but the sensors enters."""
+    a, readings = _closed_loop("proposed", steps=800)
+    m = load_model()
+    ctrl = make_controller("proposed", m)
+    ctrl.reset(0.0)
+    w = 2 * math.pi * 0.5
+    for k, s in enumerate(readings):
+        t = k * 1e-3
+        c = ctrl.step(s, Demand(0.35 * math.sin(w * t), 0.35 * w * math.cos(w * t),
+                                -0.35 * w * w * math.sin(w * t)), 1e-3)
+        assert (c.n_cmd, c.valve_1a, c.valve_1b, c.mode) == tuple(a[k, :4])
+
+
+def test_sensor_noise_seeded_and_quantised():
+    m = load_model().replace(**{"sensors.pressure_noise": 0.02e6,
+                                "sensors.pressure_quantum": 0.001e6,
+                                "sensors.angle_offset": math.radians(0.5)})
+    z = static_state(m, 0.2)
+    r1 = [SensorModel(m, 3).read(0.0, z) for _ in range(1)]
+    s1, s2 = SensorModel(m, 3), SensorModel(m, 3)
+    a = [s1.read(0.0, z).p_a for _ in range(50)]
+    b = [s2.read(0.0, z).p_a for _ in range(50)]
+    assert a == b
+    assert np.std(np.array(a) - z[0]) == pytest.approx(0.02e6, rel=0.4)
+    assert all(abs(v / 1e3 - round(v / 1e3)) < 1e-6 for v in a)
+    assert r1[0].theta == pytest.approx(0.2 + math.radians(0.5))
+
+
+def test_predictor_matches_plant_poppet_with_exact_pressures():
+    """Valves closed, the plant's own pressures fed to the predictor: the
+    predicted poppet follows the plant's (same kernel, ZOH pressures)."""
+    m = load_model()
+    plant = Circuit(m)
+    plant.reset()
+    pred = PoppetPredictor(m)
+    worst = 0.0
+    for k in range(1500):
+        n = 800.0 if k < 500 else -800.0
+        pa, pb = plant.z[0], plant.z[1]
+        plant.step(n, 0.0, 0.0, 1e-3)
+        pred.step(pa, pb, 1e-3)
+        worst = max(worst, abs(pred.y - plant.z[Z_Y]))
+    assert plant.z[Z_Y] == pytest.approx(m.pfcv.stroke)
+    assert worst < 0.05 * m.pfcv.stroke
+
+
+def test_controller_params_file_errors(tmp_path):
+    p = load_controller_params()
+    assert p.pressure_mode.v0_over_k == pytest.approx(86.7e-15)
+    bad = tmp_path / "c.toml"
+    bad.write_text("[feedback]\nkp = 3\n")
+    with pytest.raises(ModelFileError, match="kp"):
+        load_controller_params(bad)
+    bad.write_text("[feedback]\nkp_per_s = -3\n")
+    with pytest.raises(ModelFileError, match="out of range"):
+        load_controller_params(bad)
+    bad.write_text("[gains]\n")
+    with pytest.raises(ModelFileError, match="unknown section"):
+        load_controller_params(bad)
+
+
+def test_controller_own_model_mismatch():
+    """The controller's model is its own: changing it changes the prediction only."""
+    m = load_model()
+    c1 = make_controller("proposed", m)
+    c2 = make_controller("proposed", m.replace(**{"pfcv.mass": 10.0}))
+    s = Sensors(0.0, 0.0, 0.3e6, 0.0, 0.0, 0.0, 0.0)
+    for c in (c1, c2):
+        c.reset(0.0)
+        for _ in range(50):
+            c.step(s, Demand(0.0), 1e-3)
+    assert c2.pred.y > c1.pred.y > 0.0
