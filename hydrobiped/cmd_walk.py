@@ -1,0 +1,190 @@
+"""hydrobiped walk: the biped walking in MuJoCo with hydraulic hip-pitch joints."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .errors import UserError
+
+HELP = "walk the biped in MuJoCo with hydraulic hip-pitch joints"
+CONTROLLER_NAMES = ("baseline", "proposed", "improved")
+
+
+def add_arguments(p):
+    p.description = (
+        "Walk the WABIAN-2R-like biped (models/wabian.xml) on flat ground with a "
+        "stretched-knee gait from Pinocchio IK. Both hip-pitch joints are driven, every "
+        "1 ms physics step, by the reference hydraulic circuit and the chosen controller "
+        "through the four-bar linkage; all other joints are electric position servos. "
+        "The run is recorded to a Rerun .rrd file (headless).")
+    p.add_argument("--steps", type=int, default=20, help="number of steps (default 20)")
+    p.add_argument("--controller", choices=CONTROLLER_NAMES, default="proposed",
+                   help="hip-pitch controller (default proposed)")
+    p.add_argument("--hips", choices=("hydraulic", "servo"), default="hydraulic",
+                   help="hip-pitch actuation (servo: electric position servo, for comparison)")
+    p.add_argument("--step-length", type=float, default=0.25, help="m (default 0.25)")
+    p.add_argument("--step-time", type=float, default=0.96,
+                   help="s per step (default 0.96: 0.06 s double + 0.90 s single support)")
+    p.add_argument("--model", help="hip circuit model file (default models/robot_hip.toml)")
+    p.add_argument("--controller-params",
+                   help="controller parameter file (default models/controller_robot.toml)")
+    p.add_argument("--record", default="walk.rrd",
+                   help="Rerun recording to write (default walk.rrd; '' for none)")
+    p.add_argument("--no-record", action="store_true", help="do not record")
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default 0)")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+
+
+def _check(args):
+    if args.steps < 1 or args.steps > 200:
+        raise UserError(f"--steps must be between 1 and 200, got {args.steps}")
+    if not (0.0 <= args.step_length <= 0.5):
+        raise UserError(f"--step-length must be within 0..0.5 m, got {args.step_length}")
+    if not (0.5 <= args.step_time <= 3.0):
+        raise UserError(f"--step-time must be within 0.5..3.0 s, got {args.step_time}")
+    rec = None if args.no_record or not args.record else Path(args.record)
+    if rec is not None and not rec.parent.resolve().is_dir():
+        raise UserError(f"--record {rec}: directory {rec.parent} does not exist")
+    return rec
+
+
+def walk_summary(res, controller: str, hips: str) -> dict:
+    """The run's summary (the keys of `hydrobiped walk --json`)."""
+    s = res.summary()
+    out = {
+        "fell": bool(s["fell"]),
+        "steps_completed": int(s["steps_completed"]),
+        "steps_planned": int(s["steps_planned"]),
+        "distance_m": float(s["distance_m"]),
+        "sim_time_s": float(s["sim_time_s"]),
+        "wall_time_s": float(s["wall_time_s"]),
+        "realtime_factor": float(s["realtime_factor"]),
+        "hip_pitch_max_err_deg": {k: float(v) for k, v in s["hip_pitch_max_err_deg"].items()},
+        "hip_pitch_rms_err_deg": {k: float(v) for k, v in s["hip_pitch_rms_err_deg"].items()},
+        "knee_stance_max_flexion_deg": float(s["knee_stance_max_flexion_deg"]),
+        "ik_max_pos_residual_m": float(s["ik_max_pos_residual_m"]),
+        "ik_max_rot_residual_rad": float(s["ik_max_rot_residual_rad"]),
+        "controller": controller if hips == "hydraulic" else "servo",
+        "fall_time_s": s["fall_time_s"],
+    }
+    return out
+
+
+def build_runlog(res, hips_obj, summary: dict, meta: dict, window_start: float):
+    """RunLog of a walk: hydraulic signals from the hips, joint demand and angle
+    as the walk scored them (MuJoCo's hip pitch at each step)."""
+    from .robot import MODEL_PATH
+    from .runlog import JointLog, RunLog
+    n = res.time.size
+    joints = {}
+    jl = hips_obj.joint_logs() if hasattr(hips_obj, "joint_logs") else {}
+    for i, side in enumerate(("left", "right")):
+        j = jl.get(side) or JointLog.empty(n)
+        j.theta_demand = res.hip_demand[:, i].copy()
+        j.theta = res.hip_actual[:, i].copy()
+        joints[f"{side}_hip_pitch"] = j
+    robot = {"mjcf": str(MODEL_PATH), "qpos": res.qpos, "t3d": res.time,
+             "zmp": res.zmp}
+    for key in ("contacts", "support_polygon", "t_contacts"):
+        if getattr(res, key, None) is not None:
+            robot[key] = getattr(res, key)
+    return RunLog(kind="walk", t=res.time.copy(), joints=joints,
+                  window=(window_start, float(res.time[-1])), meta=meta,
+                  summary=summary, robot=robot)
+
+
+def run(args) -> int:
+    rec_path = _check(args)
+    from . import walk as wk
+    from .hydraulic_hip import (HydraulicHips, load_robot_controller_params,
+                                robot_hip_model_path)
+    from .params import load_model
+    model_path = Path(args.model) if args.model else robot_hip_model_path()
+    model = load_model(model_path)
+    if args.hips == "hydraulic":
+        cparams = load_robot_controller_params(args.controller_params)
+        hips = HydraulicHips(args.controller, model=model, seed=args.seed,
+                             controller_params=cparams,
+                             n_steps=int(args.steps * args.step_time * 1000) + 4000)
+    else:
+        hips = wk.ServoHipActuator()
+    t_wall = time.perf_counter()
+    last = [-1.0]
+
+    def progress(frac):
+        if args.quiet:
+            return
+        if frac >= 1.0 or frac - last[0] >= 0.05:
+            last[0] = frac
+            el = time.perf_counter() - t_wall
+            print(f"\rwalk [{args.hips}/{args.controller}] {100 * frac:5.1f}%  "
+                  f"{el:6.1f} s", end="" if frac < 1.0 else "\n", file=sys.stderr, flush=True)
+
+    interrupted = False
+    try:
+        res = wk.run_walk(steps=args.steps, step_length=args.step_length,
+                          step_time=args.step_time, hip_actuator=hips, seed=args.seed,
+                          progress=progress)
+    except KeyboardInterrupt:
+        raise
+    summary = walk_summary(res, args.controller, args.hips)
+    if rec_path is not None:
+        from .recording import record_run
+        from . import __version__
+        meta = {"command_line": " ".join(getattr(args, "argv", [])) or "hydrobiped walk",
+                "controller": summary["controller"], "seed": args.seed,
+                "package_version": __version__,
+                "model_file": str(model_path), "model_text": model.source,
+                "interrupted": interrupted}
+        runlog = build_runlog(res, hips, summary, meta, _score_start(res))
+        info = record_run(runlog, rec_path)
+        summary["recording"] = {"path": str(rec_path), "bytes": int(info.get("bytes", 0))}
+    if args.json:
+        print(json.dumps(summary, indent=2, default=_json_default))
+    else:
+        _print_table(summary)
+    return 0
+
+
+def _score_start(res) -> float:
+    """Start of the walk's error-scoring window (the first step's start)."""
+    from .gait import GaitParams
+    return float(getattr(res, "score_start_s", GaitParams().start_time))
+
+
+def _json_default(v):
+    if isinstance(v, (np.floating, np.integer)):
+        return v.item()
+    raise TypeError(type(v))
+
+
+def _print_table(s: dict) -> None:
+    e, r = s["hip_pitch_max_err_deg"], s["hip_pitch_rms_err_deg"]
+    rows = [
+        ("controller", s["controller"]),
+        ("fell", "yes" if s["fell"] else "no"),
+        ("steps completed", f"{s['steps_completed']} / {s['steps_planned']}"),
+        ("distance", f"{s['distance_m']:.3f} m"),
+        ("hip pitch max error L / R", f"{e['left']:.2f} / {e['right']:.2f} deg"),
+        ("hip pitch RMS error L / R", f"{r['left']:.2f} / {r['right']:.2f} deg"),
+        ("knee flexion in stance (max)", f"{s['knee_stance_max_flexion_deg']:.1f} deg"),
+        ("IK residual (max)", f"{s['ik_max_pos_residual_m'] * 1e3:.3g} mm, "
+                              f"{s['ik_max_rot_residual_rad']:.2g} rad"),
+        ("sim / wall time", f"{s['sim_time_s']:.2f} s / {s['wall_time_s']:.2f} s "
+                            f"({s['realtime_factor']:.1f}x real time)"),
+    ]
+    if "recording" in s:
+        rows.append(("recording", f"{s['recording']['path']} "
+                                  f"({s['recording']['bytes'] / 1e6:.1f} MB)"))
+    w = max(len(a) for a, _ in rows)
+    for a, b in rows:
+        print(f"{a:<{w}}  {b}")
+    if math.isfinite(s.get("fall_time_s") or math.nan):
+        print(f"fell at t = {s['fall_time_s']:.2f} s")
