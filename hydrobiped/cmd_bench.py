@@ -40,6 +40,7 @@ def _valves_closed(args) -> int:
             "pfcv_y_mm": tr.y * 1e3},
             sidecar={"rig": "reference-bench", "description": "hydrobiped bench valves-closed",
                      "joint0_deg": 0.0, "pfcv_y0_mm": 0.0})
+    _record(args, _trace_runlog(tr, model, args), "valves-closed")
     if args.json:
         print(json.dumps({"case": "valves-closed", "switches": rows, **peaks}, indent=2))
         return 0
@@ -55,16 +56,45 @@ def _valves_closed(args) -> int:
     return 0
 
 
-def _record(args, runlog) -> None:
-    if not getattr(args, "record", None):
+def _trace_runlog(tr, model, args):
+    """RunLog of an open-loop bench trace (no controller: no demand, no prediction)."""
+    from . import __version__
+    from .runlog import JointLog, RunLog
+    n = tr.t.size
+    nan = np.full(n, np.nan)
+    c = model.cylinder
+    force = tr.p_c * c.cap_area - tr.p_r * c.rod_area
+    j = JointLog(p_a=tr.p_a, p_b=tr.p_b, p_cap=tr.p_c, p_rod=tr.p_r, poppet_y=tr.y,
+                 poppet_y_pred=nan, mode=np.zeros(n, dtype=np.int8),
+                 pump_speed_cmd=tr.u[:, 0].copy(), pump_speed=tr.n, valve_1a=tr.u[:, 1].copy(),
+                 valve_1b=tr.u[:, 2].copy(), x=tr.x, force=force, theta_demand=tr.theta.copy(),
+                 theta=tr.theta)
+    meta = {"argv": " ".join(getattr(args, "argv", [])), "case": args.case,
+            "controller": "none (open loop)", "seed": args.seed,
+            "package_version": __version__, "model": model.source}
+    return RunLog(kind="bench", t=tr.t, joints={"hip": j}, window=(0.0, float(tr.t[-1])),
+                  meta=meta, summary={})
+
+
+def _record_path(args, case: str, controller: str | None = None):
+    """The recording file of a run: --record (default bench-<case>.rrd); with
+    several controllers in one command, one file per controller."""
+    if args.no_record:
+        return None
+    base = args.record or f"bench-{case}.rrd"
+    if controller is None:
+        return base
+    stem = base[:-4] if base.endswith(".rrd") else base
+    return f"{stem}-{controller}.rrd"
+
+
+def _record(args, runlog, case: str, controller: str | None = None) -> None:
+    path = _record_path(args, case, controller)
+    if path is None:
         return
-    try:
-        from .recording import record_run
-    except ImportError as exc:
-        raise UserError(f"--record: the recorder (hydrobiped.recording.record_run) is not "
-                        f"available in this build ({exc})") from None
-    record_run(runlog, args.record)
-    print(f"recorded {args.record}", file=sys.stderr)
+    from .recording import record_run
+    info = record_run(runlog, path)
+    print(f"recorded {path} ({info.get('bytes', 0) / 1e6:.1f} MB)", file=sys.stderr)
 
 
 def _models(args):
@@ -87,8 +117,8 @@ def _tracking(args) -> int:
         runs[name] = r
         res[f"{name}_max_err_deg"] = r.summary["max_err_deg"]
         res[f"{name}_rms_err_deg"] = r.summary["rms_err_deg"]
-    if args.record:
-        _record(args, runs["proposed" if "proposed" in runs else names[0]])
+    for name in names:
+        _record(args, runs[name], args.case, name if len(names) > 1 else None)
     if args.out:
         r = runs["proposed" if "proposed" in runs else names[0]]
         j = r.joints["hip"]
@@ -188,7 +218,10 @@ def add_arguments(p):
     p.add_argument("--seed", type=int, default=0, help="sensor-noise seed")
     p.add_argument("--samples", type=int, default=20, help="robustness: number of samples")
     p.add_argument("--record", metavar="FILE.rrd",
-                   help="tracking cases: record the run (proposed controller) to Rerun")
+                   help="Rerun recording of the run (default bench-CASE.rrd; with several "
+                        "controllers FILE-CONTROLLER.rrd each). The studies all, tune-v0k and "
+                        "robustness are not recorded: record their cases one by one")
+    p.add_argument("--no-record", action="store_true", help="do not write a recording")
     p.add_argument("--out", help="write the run's signals as a dataset CSV (SPEC 3 columns)")
     p.add_argument("--duration", type=float, default=12.0, help="valves-closed: duration, s")
     p.add_argument("--json", action="store_true", help="print the result as JSON")

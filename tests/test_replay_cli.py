@@ -119,12 +119,19 @@ def test_bad_model_option(tmp_path, capsys):
     assert rc == 2 and "bulk_modulus_mpa" in capsys.readouterr().err
 
 
-def test_bench_valves_closed_cli():
+def test_bench_valves_closed_cli(tmp_path):
     r = subprocess.run([sys.executable, "-m", "hydrobiped.cli", "bench", "valves-closed",
                         "--duration", "6", "--json"], capture_output=True, text=True,
-                       timeout=300)
+                       timeout=300, cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout)
     assert d["p_a_max_mpa"] > 21.0 and d["p_b_max_mpa"] > 21.0
     seats = [s["seat"] for s in d["switches"]]
     assert len(seats) >= 3 and all(a != b for a, b in zip(seats, seats[1:]))
+    # every bench run is recorded by default, and the recording reads back
+    rec = tmp_path / "bench-valves-closed.rrd"
+    assert rec.exists()
+    from hydrobiped.review import summarize_recording
+    s = summarize_recording(rec)
+    assert s["joints"]["hip"]["peak_pressure_mpa"]["p_a"] == pytest.approx(d["p_a_max_mpa"],
+                                                                          rel=1e-9)
