@@ -92,8 +92,10 @@ def _record(args, runlog, case: str, controller: str | None = None) -> None:
     path = _record_path(args, case, controller)
     if path is None:
         return
+    from .errors import defer_sigint
     from .recording import record_run
-    info = record_run(runlog, path)
+    with defer_sigint():
+        info = record_run(runlog, path)
     print(f"recorded {path} ({info.get('bytes', 0) / 1e6:.1f} MB)", file=sys.stderr)
 
 
@@ -111,14 +113,20 @@ def _tracking(args) -> int:
     names = ex.CONTROLLER_NAMES if args.controller == "all" else (args.controller,)
     res, runs = {}, {}
     for name in names:
+        print(f"bench {args.case}: {name} ...", file=sys.stderr, flush=True)
         r = ex.run_case(args.case, name, model=model, ctrl_model=ctrl_model, params=params,
-                        seed=args.seed)
+                        seed=args.seed, interruptible=True)
         r.meta["argv"] = " ".join(getattr(args, "argv", []))
+        from . import __version__
+        r.meta["package_version"] = __version__
         runs[name] = r
         res[f"{name}_max_err_deg"] = r.summary["max_err_deg"]
         res[f"{name}_rms_err_deg"] = r.summary["rms_err_deg"]
-    for name in names:
-        _record(args, runs[name], args.case, name if len(names) > 1 else None)
+        _record(args, r, args.case, name if len(names) > 1 else None)
+        if r.meta.get("interrupted"):
+            print(f"hydrobiped: interrupted at t = {r.t[-1]:.3f} s; the recording holds "
+                  "what ran", file=sys.stderr)
+            return 130
     if args.out:
         r = runs["proposed" if "proposed" in runs else names[0]]
         j = r.joints["hip"]
@@ -228,4 +236,6 @@ def add_arguments(p):
 
 
 def run(args) -> int:
+    if not args.no_record and args.case not in ("all", "tune-v0k", "robustness"):
+        from . import recording  # noqa: F401  (import rerun before the run, not after)
     return CASES[args.case](args)

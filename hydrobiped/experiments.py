@@ -119,12 +119,14 @@ def _initial_poppet(model: Model, theta0: float) -> float:
 def run_case(case: str | Case, controller: str = "proposed", model: Model | None = None,
              ctrl_model: Model | None = None, params: ControllerParams | None = None,
              seed: int = 0, dt: float | None = None, sensor_model: Model | None = None,
-             ) -> RunLog:
+             interruptible: bool = False) -> RunLog:
     """Run one closed-loop bench case; returns the :class:`RunLog`.
 
     ``model``: the plant; ``ctrl_model``: the controller's own model
     (default: the plant's); ``sensor_model``: whose ``[sensors]`` section
     is used (default: the plant's model); ``seed``: sensor noise.
+    ``interruptible``: a KeyboardInterrupt (Ctrl-C) ends the run early and
+    returns what ran, with ``meta["interrupted"] = True``.
     """
     from .params import load_model
     c = CASES[case] if isinstance(case, str) else case
@@ -145,9 +147,39 @@ def run_case(case: str | Case, controller: str = "proposed", model: Model | None
     cols = np.empty((n, 15))
     z = plant.z
     g, P = plant.g, plant.P
-    from .circuit import cylinder_force
     demand_f = c.demand
     dem = Demand(0.0)
+    n_done = n
+    try:
+        _loop(n, dt, demand_f, dem, sens, ctrl, plant, z, g, P, cols)
+    except KeyboardInterrupt:
+        if not interruptible:
+            raise
+        n_done = int(np.count_nonzero(~np.isnan(cols[:, 14])))
+    if n_done < n:
+        n, t, cols = n_done, t[:n_done], cols[:n_done]
+        log = JointLog.empty(n)
+    names = ("p_a", "p_b", "p_cap", "p_rod", "poppet_y", "poppet_y_pred", "mode",
+             "pump_speed_cmd", "pump_speed", "valve_1a", "valve_1b", "x", "force",
+             "theta_demand", "theta")
+    for j, nm in enumerate(names):
+        setattr(log, nm, cols[:, j].copy())
+    log.mode = cols[:, 6].astype(np.int8)
+    run = RunLog(kind="bench", t=t, joints={"hip": log}, window=c.window,
+                 meta={"case": c.name, "controller": controller, "seed": seed,
+                       "description": c.description, "controller_label": ctrl.label,
+                       "model": model.source, "controller_model": ctrl_model.source,
+                       "interrupted": n_done < int(round(c.duration / dt)) + 1})
+    mx, rms = error_stats(t, log.error, c.window)
+    run.summary = {"max_err_deg": mx, "rms_err_deg": rms,
+                   "pressure_mode_fraction": float(np.mean(log.mode == 1))}
+    return run
+
+
+def _loop(n, dt, demand_f, dem, sens, ctrl, plant, z, g, P, cols):
+    """The control loop; row k of ``cols`` is complete once its column 14 is set."""
+    from .circuit import cylinder_force
+    cols[:, 14] = np.nan
     for k in range(n):
         tk = k * dt
         th_d, om_d, al_d = demand_f(tk)
@@ -172,20 +204,6 @@ def run_case(case: str | Case, controller: str = "proposed", model: Model | None
         row[13] = th_d
         row[14] = z[Z_TH]
         plant.step(cmd.n_cmd, cmd.valve_1a, cmd.valve_1b, dt)
-    names = ("p_a", "p_b", "p_cap", "p_rod", "poppet_y", "poppet_y_pred", "mode",
-             "pump_speed_cmd", "pump_speed", "valve_1a", "valve_1b", "x", "force",
-             "theta_demand", "theta")
-    for j, nm in enumerate(names):
-        setattr(log, nm, cols[:, j].copy())
-    log.mode = cols[:, 6].astype(np.int8)
-    run = RunLog(kind="bench", t=t, joints={"hip": log}, window=c.window,
-                 meta={"case": c.name, "controller": controller, "seed": seed,
-                       "description": c.description, "controller_label": ctrl.label,
-                       "model": model.source, "controller_model": ctrl_model.source})
-    mx, rms = error_stats(t, log.error, c.window)
-    run.summary = {"max_err_deg": mx, "rms_err_deg": rms,
-                   "pressure_mode_fraction": float(np.mean(log.mode == 1))}
-    return run
 
 
 def case_errors(case: str, controllers=CONTROLLER_NAMES, **kw) -> dict:

@@ -630,6 +630,7 @@ def _chmod_default(path) -> None:
 def record_run(log: RunLog, path, *, pose_rate_hz: float = 50.0) -> dict:
     """Write ``log`` as a Rerun recording at ``path`` (atomically: temp file,
     then rename).  3D poses at ``pose_rate_hz`` (<= 0: every frame).
+    A log whose ``meta["interrupted"]`` is true is marked interrupted.
     Returns ``{"path": str, "bytes": int}``."""
     t = np.asarray(log.t, dtype=np.float64)
     n = t.size
@@ -667,8 +668,12 @@ def record_run(log: RunLog, path, *, pose_rate_hz: float = 50.0) -> dict:
                 w.rec.disconnect()
             finally:
                 raise
-        w.log_overview("complete", summarize_log(log))
-        w.close("complete")
+        status = "complete"
+        if log.meta.get("interrupted"):
+            status = f"interrupted at t = {t[-1]:.3f} s (KeyboardInterrupt)" if n else \
+                "interrupted"
+        w.log_overview(status, summarize_log(log))
+        w.close(status)
         _chmod_default(tmp)
     p = Path(path)
     return {"path": str(p), "bytes": p.stat().st_size}

@@ -1,0 +1,57 @@
+"""Real runs recorded and read back (issue 5, end to end)."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from hydrobiped.cli import main
+from hydrobiped.experiments import CASES, Case, run_case
+from hydrobiped.recording import record_run, summarize_log
+from hydrobiped.review import summarize_recording
+
+
+def test_bench_run_round_trip(tmp_path):
+    log = run_case("walking", "proposed")
+    path = tmp_path / "w.rrd"
+    record_run(log, path)
+    mem = summarize_log(log)
+    rec = summarize_recording(path)
+    assert rec["recording_status"] == "complete"
+    a, b = mem["joints"]["hip"], rec["joints"]["hip"]
+    assert b["max_err_deg"] == pytest.approx(a["max_err_deg"], abs=1e-6)
+    assert b["rms_err_deg"] == pytest.approx(a["rms_err_deg"], abs=1e-6)
+    assert b["mode_switches"] == a["mode_switches"] > 0
+    assert a["max_err_deg"] == pytest.approx(log.summary["max_err_deg"], abs=1e-12)
+
+
+def test_interrupted_bench_run_leaves_a_readable_recording(tmp_path):
+    """Ctrl-C during a run: the run stops, what ran is recorded and marked."""
+    base = CASES["sine-0.25"]
+
+    def demand(t):
+        if t >= 2.0:
+            raise KeyboardInterrupt
+        return base.demand(t)
+
+    case = Case("sine-0.25", demand, base.period, base.periods, base.description)
+    log = run_case(case, "proposed", interruptible=True)
+    assert log.meta["interrupted"] and log.t[-1] == pytest.approx(1.999)
+    path = tmp_path / "i.rrd"
+    record_run(log, path)
+    rec = summarize_recording(path)
+    assert rec["recording_status"].startswith("interrupted at t = 1.999")
+    assert rec["samples"] == log.t.size
+    with pytest.raises(KeyboardInterrupt):
+        run_case(case, "proposed")
+
+
+def test_bench_cli_json_and_review_agree(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["bench", "walking", "--controller", "baseline", "--json"]) == 0
+    run = json.loads(capsys.readouterr().out)["cases"]["walking"]
+    assert main(["review", "bench-walking.rrd", "--json"]) == 0
+    rev = json.loads(capsys.readouterr().out)
+    assert rev["max_err_deg"] == pytest.approx(run["baseline_max_err_deg"], abs=1e-6)
+    assert rev["rms_err_deg"] == pytest.approx(run["baseline_rms_err_deg"], abs=1e-6)
