@@ -58,7 +58,8 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .circuit import pack, K_AC, K_AR, K_CDAV, K_DISP, K_NLIM, K_RHO, K_LX
+from .circuit import (pack, K_AC, K_AR, K_CDAV, K_DISP, K_NLIM, K_RHO, K_LX, K_BULK,
+                      K_VC0, K_VR0, K_STROKE)
 from .linkage import geometry_array, kinematics
 from .params import UNIT, Model, ModelFileError, models_dir
 from .runlog import MODE_FLOW, MODE_PRESSURE
@@ -79,6 +80,8 @@ _UNIT.update({
     "mm_per_s_per_kn": 1e-6,        # (m/s)/N
     "mm_per_s": 1e-3,
     "mm3_per_mpa": 1e-9 / 1e6,      # m^3/Pa
+    "nm_per_rad": 1.0,
+    "nms_per_rad": 1.0,
 })
 
 
@@ -99,6 +102,16 @@ class Feedback:
     force_highpass: float = cq(0.0, "s", 0,
                                doc="time constant of the force-error high-pass; 0 = none")
     load_model: float = cq(1.0, "", 0, 1, doc="1: force error against the model's load force")
+    # robot additions (all default OFF: the bench results do not change)
+    servo_kp: float = cq(0.0, "nm_per_rad", 0,
+                         doc="torque reference tau_r = servo_kp e + servo_kd (omega_d - omega_est); "
+                             "the force error is taken against tau_r / (dx/dtheta); 0 = off")
+    servo_kd: float = cq(0.0, "nms_per_rad", 0, doc="damping of the torque reference")
+    rate_lowpass: float = cq(0.0, "s", 0,
+                             doc="low-pass time constant of the finite-difference joint rate")
+    compression_ff: float = cq(0.0, "", 0, 2,
+                               doc="fraction of the compression flow (V/K) dF_r/dt of the torque "
+                                   "reference's change fed forward to the piston velocity")
 
 
 @dataclass(frozen=True)
@@ -233,6 +246,7 @@ class FlowControl:
         self.rho = P[K_RHO]
         self.cdav = P[K_CDAV]
         self.lx = P[K_LX]
+        self.kbulk, self.v_cap0, self.v_rod0, self.stroke = P[K_BULK], P[K_VC0], P[K_VR0], P[K_STROKE]
         ld = model.load
         self.inertia = ld.inertia + ld.mass * ld.arm ** 2
         self.mgl = ld.mass * ld.gravity * ld.arm
@@ -241,6 +255,10 @@ class FlowControl:
         self.kp, self.ki, self.kf = fb.kp, fb.ki, fb.force_gain
         self.tau_hp = fb.force_highpass
         self.use_load = fb.load_model > 0.5
+        self.skp, self.skd = fb.servo_kp, fb.servo_kd
+        self.use_servo = self.skp > 0.0 or self.skd > 0.0
+        self.tau_w = fb.rate_lowpass
+        self.cff = fb.compression_ff
         self.u_in = vl.meter_in_opening
         self.in_scale = (1.0 / (self.cdav * math.sqrt(2.0 / self.rho * vl.meter_in_dp))
                          if vl.meter_in_dp > 0.0 else 0.0)
@@ -258,29 +276,52 @@ class FlowControl:
         self.f_init = False
         self.direction = 1          # +1 extending (cap meter-in), -1 retracting
         self.v = 0.0
+        self.th_prev = math.nan     # robot additions: finite-difference rate, torque reference
+        self.w_est = 0.0
+        self.f_ref_prev = math.nan
 
     # common outer loop: demanded piston velocity (m/s, + extends)
     def _velocity(self, s, d, dt: float) -> float:
         th = s.theta
-        _, dxdth, _, _, _, _, _ = kinematics(self.g, th)
+        x_now, dxdth, _, _, _, _, _ = kinematics(self.g, th)
         e = d.theta - th
         self.ie += e * dt
         wc = d.omega + self.kp * e + self.ki * self.ie
         f = s.p_cap * self.ac - s.p_rod * self.ar
         if self.use_load:
             f -= (self.inertia * d.alpha + self.mgl * math.sin(th) + self.bj * d.omega) / dxdth
+        f_ref = 0.0
+        if self.use_servo:
+            if self.th_prev == self.th_prev:   # not nan
+                w = (th - self.th_prev) / dt
+                self.w_est = w if self.tau_w <= 0.0 else \
+                    self.w_est + (w - self.w_est) * dt / (self.tau_w + dt)
+            self.th_prev = th
+            f_ref = (self.skp * e + self.skd * (d.omega - self.w_est)) / dxdth
+            f -= f_ref
         if self.tau_hp > 0.0:
             if not self.f_init:
                 self.f_lp, self.f_init = f, True
             self.f_lp += (f - self.f_lp) * dt / (self.tau_hp + dt)
             f -= self.f_lp
         v = dxdth * wc - self.kf * f
+        if self.cff > 0.0:
+            # compression flow of the reference's change: dF/dt = (K A^2 / V) * dv
+            if self.f_ref_prev == self.f_ref_prev:
+                v += self.cff * (f_ref - self.f_ref_prev) / dt / self._kx(s, x_now)
+            self.f_ref_prev = f_ref
         if v > self.vband:
             self.direction = 1
         elif v < -self.vband:
             self.direction = -1
         self.v = v
         return v
+
+    def _kx(self, s, x: float) -> float:
+        """Piston stiffness of the loaded chamber K A^2 / V (N/m), from the model."""
+        if s.p_rod * self.ar > s.p_cap * self.ac:
+            return self.kbulk * self.ar ** 2 / (self.v_rod0 + self.ar * (self.stroke - x))
+        return self.kbulk * self.ac ** 2 / (self.v_cap0 + self.ac * x)
 
     def _valves(self, v: float) -> tuple[float, float]:
         """(valve_1a, valve_1b): meter-in opened with the flow, meter-out throttled."""

@@ -68,6 +68,9 @@ class GaitParams:
     preview_time: float = 1.6          # s
     preview_q: float = 1.0
     preview_r: float = 1e-6
+    zmp_passes: int = 0                # multibody-ZMP correction passes (ik.solve_gait);
+                                       # 1 halves the plan's ZMP error but the current
+                                       # feedback walks worse with it
 
     @property
     def single_support(self) -> float:
@@ -287,7 +290,16 @@ def preview_gains(dt: float, zc: float, n_preview: int, q: float = 1.0, r: float
     for j in range(n_preview):
         f[j] = (B.T @ X).item() / S
         X = Ac.T @ X
-    return A, B, C, K.ravel(), f
+    K = K.ravel()
+    # Tail of the preview sum: the reference beyond the horizon is taken as
+    # held at its last previewed value, i.e. the neglected gains
+    # sum_{j >= n} f_j = K[0] - sum_{j < n} f_j are added to the last gain.
+    # Without this the controller is not translation invariant: for a 1.6 s
+    # horizon sum(f) = 0.991 K[0], so the CoM tracks 0.991 x the reference
+    # and lags by 0.9 % of the distance walked (4 cm after 20 steps of
+    # 0.25 m), which over-stretched the stance leg at the end of long walks.
+    f[-1] += K[0] - f.sum()
+    return A, B, C, K, f
 
 
 def preview_com(zmp_ref: np.ndarray, dt: float, zc: float, preview_time: float,

@@ -200,7 +200,7 @@ def standing_com(robot: rb.Robot, pelvis_z: float, knee: float):
     return q, com
 
 
-def solve_gait(robot: rb.Robot, params, coarse_dt: float = 0.02):
+def solve_gait(robot: rb.Robot, params, coarse_dt: float = 0.02, zmp_passes: int | None = None):
     """Gait plan + IK for ``params`` (a GaitParams).
 
     The pelvis height plan needs the pelvis horizontal trajectory, which the
@@ -212,6 +212,8 @@ def solve_gait(robot: rb.Robot, params, coarse_dt: float = 0.02):
     Returns (plan, IKResult, info dict)."""
     from dataclasses import replace as _replace
     from . import gait as gt
+    if zmp_passes is None:
+        zmp_passes = getattr(params, "zmp_passes", 0)
     q_st, com_st = standing_com(robot, 0.88, params.knee_min)
     zc = float(com_st[2])
     off = q_st[:2] - com_st[:2]
@@ -230,7 +232,55 @@ def solve_gait(robot: rb.Robot, params, coarse_dt: float = 0.02):
     plan = gt.with_pelvis_xy(plan, res.q[:, :2], hips, 0.369, 0.370)
     res2 = solver.solve_plan(plan, q_init=res.q)
     change = float(np.abs(res2.q[:, :2] - res.q[:, :2]).max())
-    return plan, res2, {"com_height": zc, "pelvis_xy_change": change}
+    info = {"com_height": zc, "pelvis_xy_change": change}
+    # second stage of the preview control (Kajita et al. 2003): the
+    # multibody ZMP of the solved motion differs from the cart-table ZMP
+    # (swing-leg momentum, vertical CoM motion); the preview controller turns
+    # the ZMP error into a CoM correction and the IK is solved again.
+    for _ in range(zmp_passes):
+        zmp_mb = multibody_zmp(robot, res2.q, params.dt)
+        err = zmp_mb - plan.zmp_ref
+        # the plan has isolated kinks (heel rise / landing); smooth over 70 ms
+        box = np.ones(7) / 7
+        err = np.stack([np.convolve(np.pad(err[:, i], 3, mode="edge"), box, "valid")
+                        for i in range(2)], axis=1)
+        dcom, _, _ = gt.preview_com(-err, params.dt, zc, params.preview_time,
+                                    params.preview_q, params.preview_r,
+                                    x0=np.zeros((2, 3)))
+        plan = _replace(plan, com=plan.com + dcom,
+                        com_vel=plan.com_vel + np.gradient(dcom, params.dt, axis=0))
+        plan = gt.with_pelvis_xy(plan, res2.q[:, :2] + dcom, hips, 0.369, 0.370)
+        res_prev = res2
+        res2 = solver.solve_plan(plan, q_init=res2.q)
+        info["zmp_error_before"] = float(np.abs(err).max())
+        info["pelvis_xy_change"] = float(np.abs(res2.q[:, :2] - res_prev.q[:, :2]).max())
+    if zmp_passes:
+        info["zmp_error_after"] = float(np.abs(
+            multibody_zmp(robot, res2.q, params.dt) - plan.zmp_ref).max())
+    return plan, res2, info
+
+
+def multibody_zmp(robot: rb.Robot, Q: np.ndarray, dt: float) -> np.ndarray:
+    """ZMP (n, 2) on the floor z = 0 of the whole-body motion ``Q``
+    (Pinocchio configurations sampled every ``dt``), from the free-flyer
+    wrench of the inverse dynamics (velocities / accelerations by central
+    differences)."""
+    m = robot.pin_model
+    d = m.createData()
+    n = len(Q)
+    V = np.zeros((n, m.nv))
+    for k in range(1, n - 1):
+        V[k] = pin.difference(m, Q[k - 1], Q[k + 1]) / (2 * dt)
+    Acc = np.zeros((n, m.nv))
+    Acc[1:-1] = (V[2:] - V[:-2]) / (2 * dt)
+    z = np.zeros((n, 2))
+    for k in range(n):
+        tau = pin.rnea(m, d, Q[k], V[k], Acc[k])
+        R = pin.Quaternion(Q[k][3:7]).toRotationMatrix()
+        f = R @ tau[:3]
+        mo = R @ tau[3:6] + np.cross(Q[k][:3], f)
+        z[k] = (-mo[1] / f[2], mo[0] / f[2])
+    return z
 
 
 def hip_offsets(robot: rb.Robot) -> dict:

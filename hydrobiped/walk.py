@@ -82,13 +82,44 @@ class ServoHipActuator:
         return float(min(max(tau, -self.tau_max), self.tau_max))
 
 
+@dataclass
+class DelayedServoHipActuator:
+    """A hip that tracks worse than the stiff servo, for robustness tests:
+    PD (default kp 400 Nm/rad, kd 20 Nm s/rad) on a demand that reaches the
+    servo ``delay`` seconds late (transport delay), torque saturated at
+    ``tau_max`` (default 140 Nm, the low end of the hydraulic hip)."""
+
+    kp: float = 400.0
+    kd: float = 20.0
+    tau_max: float = 140.0
+    delay: float = 0.008    # s
+
+    def __post_init__(self):
+        self.reset()
+
+    def reset(self) -> None:
+        self._buf: dict = {}
+
+    def torque(self, side, t, theta, omega, theta_demand, omega_demand, dt):
+        n = max(int(round(self.delay / dt)), 0)
+        buf = self._buf.get(side)
+        if buf is None:
+            buf = self._buf[side] = [(theta_demand, omega_demand)] * n
+        buf.append((theta_demand, omega_demand))
+        th_d, om_d = buf.pop(0)
+        tau = self.kp * (th_d - theta) + self.kd * (om_d - omega)
+        return float(min(max(tau, -self.tau_max), self.tau_max))
+
+
 @dataclass(frozen=True)
 class BalanceGains:
-    # defaults: the set that walks the 4-step test; att_kp=2.0, att_kd=0.1,
-    # com_kd=0.2 gets to 19 of 20 steps but falls in the 4-step closing stand.
-    att_kp: float = 1.0      # rad ankle per rad pelvis tilt
-    att_kd: float = 0.05     # rad ankle per rad/s pelvis rate
-    com_kp: float = 0.5      # rad ankle per m CoM error
+    # defaults: found by a small random search after the preview-control
+    # fix (gait.preview_gains); they walk 4, 8 and 20 steps of 0.25 m with
+    # the stiff servo hips but are NOT robust (0.2 m steps and the lagging
+    # weak hip fall), see the report / tests marked xfail.
+    att_kp: float = 0.5      # rad ankle per rad pelvis tilt
+    att_kd: float = 0.2      # rad ankle per rad/s pelvis rate
+    com_kp: float = 0.0      # rad ankle per m CoM error
     com_kd: float = 0.1      # rad ankle per m/s CoM velocity error
     hip_roll_share: float = 0.0  # fraction of the roll correction on the hip roll
     fade_in: float = 0.5     # s
@@ -99,6 +130,8 @@ class BalanceGains:
     dcm_gain: float = 1.0    # desired CoP shift per m of CoM error (+ per m/s * dcm_tau)
     dcm_tau: float = 0.29    # s, sqrt(zc / g)
     cop_max: float = 0.15    # rad, offset limit
+    foot_relative: bool = True   # CoM error relative to the supporting feet
+    drift_tau: float = 0.05      # s, low-pass of the support-foot drift
 
 
 @dataclass
@@ -210,6 +243,17 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
     heel_up = np.stack([interp(plan.foot_pitch[s]) > 1e-4 for s in rb.SIDES], 1)
     support = on_ground & ~heel_up            # stance: heel contact .. heel rise
     fb_w = on_ground.astype(float)
+    # support-relative CoM error: the plan's world frame is shifted by the
+    # (weighted) drift of the supporting soles from their planned positions
+    # (feet land short / slip), so the feedback servos the CoM relative to
+    # the feet, not to an absolute position the feet no longer match.
+    wsup = on_ground.astype(float)
+    wsup /= np.maximum(wsup.sum(axis=1, keepdims=True), 1.0)
+    foot_plan = np.stack([np.stack([interp(plan.foot_pos[s][:, i]) for i in range(2)], 1)
+                          for s in rb.SIDES], 1)          # (n, 2 feet, xy)
+    sole_sid = [robot.site_id(rb.SOLE_SITES[s]) for s in rb.SIDES]
+    drift = np.zeros(2)
+    a_drift = DT / max(gains.drift_tau, DT) if gains.foot_relative else 0.0
     fade = np.clip(t_sim / gains.fade_in, 0.0, 1.0)
 
     idx = {j: i for i, j in enumerate(SERVO_JOINTS)}
@@ -266,8 +310,14 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
         com = d.subtree_com[pelvis_id]
         e_roll = roll - roll_ref[k]
         e_pitch = pitch - pitch_ref[k]
-        ex = com[0] - com_ref[k, 0]
-        ey = com[1] - com_ref[k, 1]
+        if a_drift:
+            ws = wsup[k]
+            sp = d.site_xpos
+            dr = (ws[0] * (sp[sole_sid[0], :2] - foot_plan[k, 0])
+                  + ws[1] * (sp[sole_sid[1], :2] - foot_plan[k, 1]))
+            drift += a_drift * (dr - drift)
+        ex = com[0] - com_ref[k, 0] - drift[0]
+        ey = com[1] - com_ref[k, 1] - drift[1]
         evx = d.subtree_linvel[pelvis_id][0] - comv_ref[k, 0] if gains.com_kd else 0.0
         evy = d.subtree_linvel[pelvis_id][1] - comv_ref[k, 1] if gains.com_kd else 0.0
         # -- feedback (ankle dorsiflexion positive tilts the shank forward)

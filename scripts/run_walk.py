@@ -20,9 +20,13 @@ def main(argv=None):
     ap.add_argument("--step-time", type=float, default=0.96, help="s per step")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", action="store_true", help="print the summary as JSON")
+    ap.add_argument("--degraded-hip", action="store_true",
+                    help="lagging weak hip servo (kp 400, kd 20, 140 Nm, 8 ms delay)")
     a = ap.parse_args(argv)
     res = walk.run_walk(steps=a.steps, step_length=a.step_length,
-                        step_time=a.step_time, seed=a.seed)
+                        step_time=a.step_time, seed=a.seed,
+                        hip_actuator=(walk.DelayedServoHipActuator()
+                                      if a.degraded_hip else None))
     s = res.summary()
     if a.json:
         print(json.dumps(s, indent=2, default=float))

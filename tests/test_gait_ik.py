@@ -73,3 +73,24 @@ def test_preview_control_tracks_zmp():
     # the CoM ends over the centre of the final feet
     assert abs(plan.com[-1, 1]) < 0.005
     assert abs(plan.com[-1, 0] - (p.steps - 1) * p.step_length) < 0.02
+
+
+def test_preview_gains_translation_invariant():
+    """The truncated preview sum plus its tail equals the CoM position gain,
+    so a shifted reference gives a shifted CoM (no lag growing with the
+    distance walked)."""
+    _, _, _, K, f = gait.preview_gains(0.01, 0.84, 160)
+    assert abs(f.sum() - K[0]) < 1e-9 * K[0]
+
+
+@pytest.mark.slow
+def test_ik_residuals_20_steps():
+    """Long plans used to fail near the end (CoM lagging 0.9 % of the
+    distance, stance leg over-stretched)."""
+    r = rb.load_robot()
+    p = gait.GaitParams(steps=20)
+    plan, res, info = ik.solve_gait(r, p)
+    assert res.max_pos_residual < 1e-3
+    assert res.max_rot_residual < 1e-2
+    # the CoM plan keeps its place relative to the feet over the whole walk
+    assert abs(plan.com[-1, 0] - (p.steps - 1) * p.step_length) < 0.005

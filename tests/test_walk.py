@@ -57,3 +57,30 @@ def test_pluggable_hip_actuator_is_called_and_run_is_pure():
     b = walk.run_walk(steps=1, hip_actuator=Recording())
     np.testing.assert_array_equal(a.qpos, b.qpos)
     assert mujoco.get_mjcb_control() is None
+
+
+@pytest.mark.slow
+def test_20_step_walk_servo_hips_does_not_fall():
+    r = walk.run_walk(steps=20)
+    assert not r.fell, f"fell at {r.fall_time_s} s"
+    assert r.steps_completed == 20
+    assert r.knee_stance_max_flexion_deg < 10.0
+    assert r.ik_max_pos_residual_m < 1e-3 and r.ik_max_rot_residual_rad < 1e-2
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(reason="balance not yet robust to a lagging, weak hip "
+                          "(falls in the 2nd step); see the walk report", strict=True)
+def test_8_step_walk_degraded_hip_does_not_fall():
+    hip = walk.DelayedServoHipActuator(kp=400.0, kd=20.0, tau_max=140.0, delay=0.008)
+    r = walk.run_walk(steps=8, hip_actuator=hip)
+    assert not r.fell, f"fell at {r.fall_time_s} s"
+
+
+def test_delayed_hip_actuator_delays_and_saturates():
+    a = walk.DelayedServoHipActuator(kp=400.0, kd=0.0, tau_max=140.0, delay=0.005)
+    taus = [a.torque("left", k * 0.001, 0.0, 0.0, 0.1 if k >= 1 else 0.0, 0.0, 0.001)
+            for k in range(10)]
+    assert taus[:6] == [0.0] * 6          # demand step at k=1 arrives 5 ms later
+    assert taus[6] == 40.0
+    assert a.torque("right", 0, 0.0, 0.0, 1.0, 0.0, 0.001) == 140.0
