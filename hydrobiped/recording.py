@@ -874,3 +874,52 @@ class Recorder:
             except Exception:  # noqa: BLE001 - never mask the original exception
                 pass
         return False
+
+
+# ---------------------------------------------------------------- diagnosis
+def record_diagnosis(path, ds, diagnosis, nominal_model, *, pose_rate_hz: float = 50.0) -> dict:
+    """Record a diagnosis: the measured channels and the nominal and extended
+    models' replays of the same inputs, as three "joints" of one bench log
+    (``measured``, ``nominal``, ``extended``).  For ``nominal`` and
+    ``extended`` the joint "demand" is the *measured* angle, so their joint
+    error is the model's residual and ``review`` reports it.  The diagnosis
+    JSON is kept in ``meta/text/diagnosis``."""
+    from . import __version__
+    from .replay import replay
+
+    t = np.asarray(ds.t, dtype=np.float64) - float(ds.t[0])
+    n = t.size
+    nan = np.full(n, np.nan)
+
+    def col(name, scale=1.0):
+        return ds.columns[name] * scale if name in ds.columns else nan.copy()
+
+    u = ds.inputs()
+    theta_meas = np.radians(col("joint_deg"))
+    measured = JointLog(p_a=col("p_a_mpa", 1e6), p_b=col("p_b_mpa", 1e6),
+                        p_cap=col("p_cap_mpa", 1e6), p_rod=col("p_rod_mpa", 1e6),
+                        poppet_y=nan.copy(), poppet_y_pred=nan.copy(),
+                        mode=np.zeros(n, dtype=np.int8), pump_speed_cmd=u[:, 0].copy(),
+                        pump_speed=col("pump_speed_rpm"), valve_1a=u[:, 1].copy(),
+                        valve_1b=u[:, 2].copy(), x=nan.copy(), force=nan.copy(),
+                        theta_demand=theta_meas, theta=theta_meas)
+    joints = {"measured": measured}
+    for name, model in (("nominal", nominal_model), ("extended", diagnosis.model)):
+        tr = replay(ds, model)
+        c = model.cylinder
+        joints[name] = JointLog(
+            p_a=tr.p_a, p_b=tr.p_b, p_cap=tr.p_c, p_rod=tr.p_r, poppet_y=tr.y,
+            poppet_y_pred=nan.copy(), mode=np.zeros(n, dtype=np.int8),
+            pump_speed_cmd=u[:, 0].copy(), pump_speed=tr.n, valve_1a=u[:, 1].copy(),
+            valve_1b=u[:, 2].copy(), x=tr.x, force=tr.p_c * c.cap_area - tr.p_r * c.rod_area,
+            theta_demand=theta_meas if ds.has("joint_deg") else tr.theta.copy(),
+            theta=tr.theta)
+    report = diagnosis.as_json()
+    meta = {"command": "diagnose", "dataset": str(ds.path), "cause": report.get("cause"),
+            "package_version": __version__, "model": nominal_model.source,
+            "diagnosis": json.dumps(report, indent=2, default=float)}
+    split = float(getattr(diagnosis, "split_time", 0.0) or 0.0)
+    log = RunLog(kind="bench", t=t, joints=joints, window=(split, float(t[-1])),
+                 meta=meta, summary={"cause": report.get("cause"),
+                                     "gain": report.get("gain")})
+    return record_run(log, path, pose_rate_hz=pose_rate_hz)

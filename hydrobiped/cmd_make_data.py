@@ -1,0 +1,80 @@
+"""hydrobiped make-data --scenario S [--effect NAME=VALUE ...] --out DATA.csv"""
+
+from __future__ import annotations
+
+import sys
+
+from .dataset import write_dataset
+from .effects import EFFECT_NAMES, SCENARIOS, get_effect, parse_effect_spec
+from .errors import UserError
+from .params import load_model
+from .synth import DEFAULT_NOISE_MPA, JOINT_NOISE_DEG, SPEED_NOISE_RPM, make_dataset
+
+HELP = "write a synthetic measured dataset"
+
+_EFFECT_HELP = ", ".join(
+    f"{e.name}=" + ",".join(p.name for p in e.params) for e in
+    (get_effect(n) for n in EFFECT_NAMES))
+
+
+def add_arguments(p):
+    p.description = (
+        "Simulate a reference-bench scenario with the model (and any SPEC 4 effects "
+        "switched on), add seeded Gaussian sensor noise and write a dataset in the "
+        "SPEC 3 format (CSV + JSON sidecar). Scenarios: valves-closed (valves shut, "
+        "pump sine with rising amplitude and frequency), bench-open-loop (valves open, "
+        "pendulum load, zero-mean sum-of-cosines pump speed). Channels: p_a, p_b, p_cap, "
+        "p_rod (noise --noise-mpa), joint_deg (noise "
+        f"{JOINT_NOISE_DEG} deg), pump_speed_rpm (actual speed, noise {SPEED_NOISE_RPM} "
+        "rpm) and the commands. The true effects are recorded in the sidecar key "
+        "'synthetic' (diagnose ignores it).")
+    p.add_argument("--scenario", required=True, choices=SCENARIOS)
+    p.add_argument("--effect", action="append", default=[], metavar="NAME=VALUE",
+                   help=f"switch an effect on, values in SI ({_EFFECT_HELP}); "
+                        "repeatable, e.g. --effect motor_lag=0.03 "
+                        "--effect cylinder_friction=40,200")
+    p.add_argument("--noise-mpa", type=float, default=DEFAULT_NOISE_MPA,
+                   help=f"pressure noise standard deviation, MPa (default {DEFAULT_NOISE_MPA})")
+    p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
+    p.add_argument("--duration", type=float, default=12.0, help="s (default 12)")
+    p.add_argument("--rate", type=float, default=1000.0, help="sample rate, Hz (default 1000)")
+    p.add_argument("--bulk-modulus-scale", type=float, default=1.0,
+                   help="multiply the data model's bulk modulus (a nuisance mismatch "
+                        "against the nominal model; default 1)")
+    p.add_argument("--model", help="model file (default models/reference_bench.toml)")
+    p.add_argument("--out", required=True, help="output CSV (sidecar written next to it)")
+
+
+def run(args) -> int:
+    effects = {}
+    for spec in args.effect:
+        try:
+            e, vals = parse_effect_spec(spec)
+        except ValueError as exc:
+            raise UserError(f"--effect {spec}: {exc}") from None
+        if e.name in effects:
+            raise UserError(f"--effect {spec}: effect {e.name!r} given twice")
+        effects[e.name] = vals
+    if not (args.noise_mpa >= 0.0 and args.noise_mpa < 10.0):
+        raise UserError(f"--noise-mpa must be in 0..10 MPa, got {args.noise_mpa:g}")
+    if not (0.1 <= args.duration <= 600.0):
+        raise UserError(f"--duration must be in 0.1..600 s, got {args.duration:g}")
+    if not (10.0 <= args.rate <= 10000.0):
+        raise UserError(f"--rate must be in 10..10000 Hz, got {args.rate:g}")
+    if not (0.2 <= args.bulk_modulus_scale <= 5.0):
+        raise UserError(f"--bulk-modulus-scale must be in 0.2..5, got "
+                        f"{args.bulk_modulus_scale:g}")
+    if not str(args.out).endswith(".csv"):
+        raise UserError(f"--out {args.out}: the dataset file name must end in .csv")
+    model = load_model(args.model)
+    cols, side, _ = make_dataset(model, args.scenario, effects, args.noise_mpa, args.seed,
+                                 args.duration, 1.0 / args.rate, args.bulk_modulus_scale,
+                                 args.out)
+    write_dataset(args.out, cols, side)
+    eff = ", ".join(f"{k}(" + ", ".join(f"{n}={v:g}" for n, v in d.items()) + ")"
+                    for k, d in effects.items()) or "none"
+    print(f"wrote {args.out} ({len(cols['time_s'])} samples, {args.duration:g} s, "
+          f"scenario {args.scenario}, effects: {eff}, noise {args.noise_mpa:g} MPa, "
+          f"seed {args.seed})")
+    sys.stdout.flush()
+    return 0
