@@ -55,3 +55,18 @@ def test_bench_cli_json_and_review_agree(tmp_path, monkeypatch, capsys):
     rev = json.loads(capsys.readouterr().out)
     assert rev["max_err_deg"] == pytest.approx(run["baseline_max_err_deg"], abs=1e-6)
     assert rev["rms_err_deg"] == pytest.approx(run["baseline_rms_err_deg"], abs=1e-6)
+
+
+@pytest.mark.slow
+def test_diagnose_record_round_trip(tmp_path, capsys):
+    data = tmp_path / "d.csv"
+    assert main(["make-data", "--scenario", "bench-open-loop", "--effect", "motor_lag=0.02",
+                 "--duration", "4", "--out", str(data)]) == 0
+    rec = tmp_path / "diag.rrd"
+    assert main(["diagnose", str(data), "--record", str(rec), "--quiet", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["cause"] == "motor_lag"
+    s = summarize_recording(rec)
+    assert set(s["joints"]) == {"measured", "nominal", "extended"}
+    # the joint "error" of a replay is its residual against the measured angle
+    assert s["joints"]["extended"]["rms_err_deg"] < 0.2 * s["joints"]["nominal"]["rms_err_deg"]
