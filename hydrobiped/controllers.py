@@ -58,17 +58,21 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+from numba import njit
+
 from .circuit import (pack, K_AC, K_AR, K_CDAV, K_DISP, K_NLIM, K_RHO, K_LX, K_BULK,
                       K_VC0, K_VR0, K_STROKE)
 from .linkage import geometry_array, kinematics
 from .params import UNIT, Model, ModelFileError, models_dir
 from .runlog import MODE_FLOW, MODE_PRESSURE
-from .poppet import PoppetPredictor
+from .poppet import PoppetPredictor, port_flows, predict
 
 __all__ = [
     "Demand", "Command", "ControllerParams", "load_controller_params",
     "default_controller_path", "FlowControl", "PoppetPressureControl",
-    "LeakFeedforwardControl", "CONTROLLERS", "make_controller",
+    "LeakFeedforwardControl", "CONTROLLERS", "make_controller", "control_step",
+    "controller_arrays",
 ]
 
 # -- parameters ---------------------------------------------------------------
@@ -138,6 +142,9 @@ class PressureMode:
 @dataclass(frozen=True)
 class Improved:
     leak_gain: float = cq(1.0, "", 0, doc="fraction of the predicted PFCV leak fed forward")
+    leak_at_measured: float = cq(0.0, "", 0, 1,
+                                 doc="1: the leak is predicted at the measured discharge-port "
+                                     "pressure (the flow leaving now), 0: at P_d (bench)")
 
 
 CONTROLLER_SECTIONS = {"feedback": Feedback, "valves": ValveLaw,
@@ -226,129 +233,253 @@ class Command:
     p_demand: float = math.nan  # pressure-mode demand P_d, Pa (nan in flow mode)
 
 
+# -- controller kernel --------------------------------------------------------------
+#
+# The three controllers share one compiled step, :func:`control_step`, on a
+# parameter array ``CP`` (``C_*`` indices, built once from the model and the
+# gains) and a state array ``CS`` (``S_*``).  The classes below keep the
+# ``step(sensors, demand, dt) -> Command`` API (the bench) and call the kernel;
+# the robot's hip (hydraulic_hip.py) calls :func:`control_step` directly from
+# its own fused kernel.  The kernel reproduces the former pure-Python
+# implementation operation by operation (bit-identical commands, see
+# tests/test_hydraulic_hip.py and the bench figures).
+
+KIND_FLOW, KIND_PROPOSED, KIND_IMPROVED = 0, 1, 2
+(C_KIND, C_AC, C_AR, C_DISP_RPM, C_NLIM, C_RHO, C_CDAV, C_LX, C_KAR2, C_KAC2, C_VC0, C_VR0,
+ C_STROKE, C_INERTIA, C_MGL, C_BJ, C_KP, C_KI, C_KF, C_TAU_HP, C_USE_LOAD, C_SKP, C_SKD,
+ C_USE_SERVO, C_TAU_W, C_CFF, C_U_IN, C_IN_SCALE, C_U_MIN, C_OUT_SCALE, C_VBAND, C_CGAIN,
+ C_LIFT_ON, C_LIFT_OFF, C_PRED_H, C_LEAK_GAIN, C_LEAK_MEAS, NCP) = range(38)
+(S_IE, S_F_LP, S_F_INIT, S_DIR, S_V, S_TH_PREV, S_W_EST, S_F_REF_PREV, S_U_IN_NOW, S_MODE,
+ S_Y, S_YD, NCS) = range(13)
+# kernel output: n_cmd, valve_1a, valve_1b, mode, y_pred, p_demand
+NCOUT = 6
+
+
+@njit(cache=True)
+def _rpm(CP, q):
+    """Pump speed for a flow (m^3/s), + = discharge at A (n > 0), clipped."""
+    n = q / CP[C_DISP_RPM]
+    nlim = CP[C_NLIM]
+    return nlim if n > nlim else (-nlim if n < -nlim else n)
+
+
+@njit(cache=True)
+def _flow_command(CP, v):
+    # extending (v > 0): discharge at B into the cap, n < 0
+    return _rpm(CP, -CP[C_AC] * v) if v > 0.0 else _rpm(CP, -CP[C_AR] * v)
+
+
+@njit(cache=True)
+def control_step(CP, CS, g, PP, pa, pb, pc, pr, th, th_d, om_d, al_d, dt, out):
+    """One control period of any of the three controllers (``CP[C_KIND]``)
+    from the sensor values (pa, pb, pc, pr, th) and the demand; updates the
+    state ``CS`` and writes (n_cmd, valve_1a, valve_1b, mode, y_pred, p_d)
+    into ``out``.  ``PP``: the predictor's packed circuit parameters."""
+    kind = int(CP[C_KIND])
+    ac, ar = CP[C_AC], CP[C_AR]
+    # PFCV predictor (eq. 6) on the measured port pressures
+    y = math.nan
+    if kind != KIND_FLOW:
+        yy, yd = predict(PP, CS[S_Y], CS[S_YD], pa, pb, dt, CP[C_PRED_H])
+        CS[S_Y], CS[S_YD] = yy, yd
+        y = yy
+    # ---- common outer loop: demanded piston velocity (m/s, + extends)
+    x_now, dxdth, _, _, _, _, _ = kinematics(g, th)
+    e = th_d - th
+    CS[S_IE] += e * dt
+    wc = om_d + CP[C_KP] * e + CP[C_KI] * CS[S_IE]
+    f = pc * ac - pr * ar
+    if CP[C_USE_LOAD] > 0.5:
+        f -= (CP[C_INERTIA] * al_d + CP[C_MGL] * math.sin(th) + CP[C_BJ] * om_d) / dxdth
+    f_ref = 0.0
+    if CP[C_USE_SERVO] > 0.5:
+        th_prev = CS[S_TH_PREV]
+        if th_prev == th_prev:      # not nan
+            w = (th - th_prev) / dt
+            tau_w = CP[C_TAU_W]
+            if tau_w <= 0.0:
+                CS[S_W_EST] = w
+            else:
+                CS[S_W_EST] = CS[S_W_EST] + (w - CS[S_W_EST]) * dt / (tau_w + dt)
+        CS[S_TH_PREV] = th
+        f_ref = (CP[C_SKP] * e + CP[C_SKD] * (om_d - CS[S_W_EST])) / dxdth
+        f -= f_ref
+    tau_hp = CP[C_TAU_HP]
+    if tau_hp > 0.0:
+        if CS[S_F_INIT] == 0.0:
+            CS[S_F_LP] = f
+            CS[S_F_INIT] = 1.0
+        CS[S_F_LP] += (f - CS[S_F_LP]) * dt / (tau_hp + dt)
+        f -= CS[S_F_LP]
+    v = dxdth * wc - CP[C_KF] * f
+    cff = CP[C_CFF]
+    if cff > 0.0:
+        # compression flow of the reference's change: dF/dt = (K A^2 / V) * dv
+        frp = CS[S_F_REF_PREV]
+        if frp == frp:
+            if pr * ar > pc * ac:   # loaded chamber's piston stiffness K A^2 / V
+                kx = CP[C_KAR2] / (CP[C_VR0] + ar * (CP[C_STROKE] - x_now))
+            else:
+                kx = CP[C_KAC2] / (CP[C_VC0] + ac * x_now)
+            v += cff * (f_ref - frp) / dt / kx
+        CS[S_F_REF_PREV] = f_ref
+    vband = CP[C_VBAND]
+    if v > vband:
+        CS[S_DIR] = 1.0
+    elif v < -vband:
+        CS[S_DIR] = -1.0
+    CS[S_V] = v
+    direction = CS[S_DIR]
+    # ---- valve law: meter-in opened with the flow, meter-out throttled
+    if direction > 0.0:     # extending: cap meters in through 1b, rod out through 1a
+        if v > 0.0:
+            q_in, q_out = ac * v, ar * v
+        else:
+            q_in, q_out = 0.0, 0.0
+    else:
+        if v < 0.0:
+            q_in, q_out = -ar * v, -ac * v
+        else:
+            q_in, q_out = 0.0, 0.0
+    u_in = CP[C_U_IN] + q_in * CP[C_IN_SCALE]
+    u_in = 1.0 if u_in > 1.0 else u_in
+    CS[S_U_IN_NOW] = u_in
+    u_out = CP[C_U_MIN] + q_out * CP[C_OUT_SCALE]
+    u_out = u_in if u_out > u_in else u_out
+    if direction > 0.0:
+        ua, ub = u_out, u_in
+    else:
+        ua, ub = u_in, u_out
+    out[1], out[2], out[4], out[5] = ua, ub, y, math.nan
+    if kind == KIND_FLOW:
+        out[0], out[3] = _flow_command(CP, v), MODE_FLOW
+        return
+    # ---- mode selection (Fig. 5): pressure mode while the discharge port is open
+    lx = CP[C_LX]
+    if direction > 0.0:     # discharge at B, meter-in cap
+        lift, p_in, p_act = lx - y, pc, pb
+    else:
+        lift, p_in, p_act = y, pr, pa
+    if CS[S_MODE] == MODE_FLOW:
+        if lift > CP[C_LIFT_ON]:
+            CS[S_MODE] = MODE_PRESSURE
+    elif lift < CP[C_LIFT_OFF]:
+        CS[S_MODE] = MODE_FLOW
+    if CS[S_MODE] == MODE_FLOW:
+        out[0], out[3] = _flow_command(CP, v), MODE_FLOW
+        return
+    # ---- pressure mode, eq. 10-11
+    a_in = ac if direction > 0.0 else ar
+    vv = v * direction
+    q_in = a_in * vv if vv > 0.0 else 0.0
+    r = q_in / (CP[C_CDAV] * u_in)
+    p_d = 0.5 * CP[C_RHO] * r * r + p_in
+    q = q_in + CP[C_CGAIN] * (p_d - p_act)
+    if kind == KIND_IMPROVED:
+        # PFCV leak feed-forward: predicted flow of the open discharge port
+        p_l = p_act if CP[C_LEAK_MEAS] > 0.5 else p_d
+        qa, qb = port_flows(PP, y, p_l, p_l)
+        q = q + CP[C_LEAK_GAIN] * (qb if direction > 0.0 else qa)
+    if q < 0.0:
+        q = 0.0
+    out[0] = _rpm(CP, -q if direction > 0.0 else q)
+    out[3] = MODE_PRESSURE
+    out[5] = p_d
+
+
+def controller_arrays(kind: int, model: Model, params: ControllerParams):
+    """(CP, PP, g): the kernel's parameter arrays for a controller."""
+    P = pack(model)
+    g = geometry_array(model.linkage)
+    fb, vl, pm, im = params.feedback, params.valves, params.pressure_mode, params.improved
+    ld = model.load
+    CP = np.zeros(NCP)
+    CP[C_KIND] = kind
+    CP[C_AC], CP[C_AR] = P[K_AC], P[K_AR]
+    CP[C_DISP_RPM] = P[K_DISP] / 60.0          # m^3/s per rpm
+    CP[C_NLIM], CP[C_RHO], CP[C_CDAV], CP[C_LX] = P[K_NLIM], P[K_RHO], P[K_CDAV], P[K_LX]
+    CP[C_KAR2] = P[K_BULK] * P[K_AR] ** 2
+    CP[C_KAC2] = P[K_BULK] * P[K_AC] ** 2
+    CP[C_VC0], CP[C_VR0], CP[C_STROKE] = P[K_VC0], P[K_VR0], P[K_STROKE]
+    CP[C_INERTIA] = ld.inertia + ld.mass * ld.arm ** 2
+    CP[C_MGL] = ld.mass * ld.gravity * ld.arm
+    CP[C_BJ] = ld.damping
+    CP[C_KP], CP[C_KI], CP[C_KF] = fb.kp, fb.ki, fb.force_gain
+    CP[C_TAU_HP] = fb.force_highpass
+    CP[C_USE_LOAD] = 1.0 if fb.load_model > 0.5 else 0.0
+    CP[C_SKP], CP[C_SKD] = fb.servo_kp, fb.servo_kd
+    CP[C_USE_SERVO] = 1.0 if (fb.servo_kp > 0.0 or fb.servo_kd > 0.0) else 0.0
+    CP[C_TAU_W], CP[C_CFF] = fb.rate_lowpass, fb.compression_ff
+    CP[C_U_IN] = vl.meter_in_opening
+    CP[C_IN_SCALE] = (1.0 / (P[K_CDAV] * math.sqrt(2.0 / P[K_RHO] * vl.meter_in_dp))
+                      if vl.meter_in_dp > 0.0 else 0.0)
+    CP[C_U_MIN] = min(vl.meter_out_min_opening, vl.meter_in_opening)
+    CP[C_OUT_SCALE] = 1.0 / (P[K_CDAV] * math.sqrt(2.0 / P[K_RHO] * max(vl.meter_out_dp, 1.0)))
+    CP[C_VBAND] = vl.direction_band
+    CP[C_CGAIN] = pm.v0_over_k / pm.period
+    CP[C_LIFT_ON], CP[C_LIFT_OFF] = pm.lift_on, pm.lift_off
+    CP[C_PRED_H] = pm.predictor_substep
+    CP[C_LEAK_GAIN] = im.leak_gain
+    CP[C_LEAK_MEAS] = 1.0 if im.leak_at_measured > 0.5 else 0.0
+    return CP, P, g
+
+
 # -- controllers ------------------------------------------------------------------
 
 class FlowControl:
     """Baseline: flow control (the paper's reference [14]) with the common
-    outer loop and valve law.  ``FlowControl(model, params)``."""
+    outer loop and valve law.  ``FlowControl(model, params)``.
+
+    The arithmetic is :func:`control_step` (compiled); the object holds the
+    parameter array ``CP``, the state array ``CS`` and the predictor's packed
+    parameters ``PP``."""
 
     name = "baseline"
     label = "flow control [14]"
+    kind = KIND_FLOW
 
     def __init__(self, model: Model, params: ControllerParams | None = None):
         self.model = model
         self.params = params or load_controller_params()
-        P = pack(model)
-        self.g = geometry_array(model.linkage)
-        self.ac, self.ar = P[K_AC], P[K_AR]
-        self.disp_rpm = P[K_DISP] / 60.0          # m^3/s per rpm
-        self.nlim = P[K_NLIM]
-        self.rho = P[K_RHO]
-        self.cdav = P[K_CDAV]
-        self.lx = P[K_LX]
-        self.kbulk, self.v_cap0, self.v_rod0, self.stroke = P[K_BULK], P[K_VC0], P[K_VR0], P[K_STROKE]
-        ld = model.load
-        self.inertia = ld.inertia + ld.mass * ld.arm ** 2
-        self.mgl = ld.mass * ld.gravity * ld.arm
-        self.bj = ld.damping
-        fb, vl = self.params.feedback, self.params.valves
-        self.kp, self.ki, self.kf = fb.kp, fb.ki, fb.force_gain
-        self.tau_hp = fb.force_highpass
-        self.use_load = fb.load_model > 0.5
-        self.skp, self.skd = fb.servo_kp, fb.servo_kd
-        self.use_servo = self.skp > 0.0 or self.skd > 0.0
-        self.tau_w = fb.rate_lowpass
-        self.cff = fb.compression_ff
-        self.u_in = vl.meter_in_opening
-        self.in_scale = (1.0 / (self.cdav * math.sqrt(2.0 / self.rho * vl.meter_in_dp))
-                         if vl.meter_in_dp > 0.0 else 0.0)
-        self.u_in_now = self.u_in
-        self.u_min = min(vl.meter_out_min_opening, self.u_in)
-        self.out_scale = 1.0 / (self.cdav * math.sqrt(2.0 / self.rho * max(vl.meter_out_dp, 1.0)))
-        self.vband = vl.direction_band
+        self.CP, self.PP, self.g = controller_arrays(self.kind, model, self.params)
+        self.CS = np.zeros(NCS)
+        self._out = np.zeros(NCOUT)
+        self.lx = self.CP[C_LX]
+        self.pred = PoppetPredictor(model, self.params.pressure_mode.predictor_substep,
+                                    state=self.CS[S_Y:S_YD + 1])
         self.reset()
 
     def reset(self, y0: float = 0.0) -> None:
         """Start of a run; ``y0`` is the known initial poppet position (used
         only by predicting controllers)."""
-        self.ie = 0.0
-        self.f_lp = 0.0
-        self.f_init = False
-        self.direction = 1          # +1 extending (cap meter-in), -1 retracting
-        self.v = 0.0
-        self.th_prev = math.nan     # robot additions: finite-difference rate, torque reference
-        self.w_est = 0.0
-        self.f_ref_prev = math.nan
+        cs = self.CS
+        cs[:] = 0.0
+        cs[S_DIR] = 1.0             # +1 extending (cap meter-in), -1 retracting
+        cs[S_TH_PREV] = math.nan    # robot additions: finite-difference rate, torque reference
+        cs[S_F_REF_PREV] = math.nan
+        cs[S_U_IN_NOW] = self.CP[C_U_IN]
+        cs[S_MODE] = MODE_FLOW
+        self.pred.reset(y0)
 
-    # common outer loop: demanded piston velocity (m/s, + extends)
-    def _velocity(self, s, d, dt: float) -> float:
-        th = s.theta
-        x_now, dxdth, _, _, _, _, _ = kinematics(self.g, th)
-        e = d.theta - th
-        self.ie += e * dt
-        wc = d.omega + self.kp * e + self.ki * self.ie
-        f = s.p_cap * self.ac - s.p_rod * self.ar
-        if self.use_load:
-            f -= (self.inertia * d.alpha + self.mgl * math.sin(th) + self.bj * d.omega) / dxdth
-        f_ref = 0.0
-        if self.use_servo:
-            if self.th_prev == self.th_prev:   # not nan
-                w = (th - self.th_prev) / dt
-                self.w_est = w if self.tau_w <= 0.0 else \
-                    self.w_est + (w - self.w_est) * dt / (self.tau_w + dt)
-            self.th_prev = th
-            f_ref = (self.skp * e + self.skd * (d.omega - self.w_est)) / dxdth
-            f -= f_ref
-        if self.tau_hp > 0.0:
-            if not self.f_init:
-                self.f_lp, self.f_init = f, True
-            self.f_lp += (f - self.f_lp) * dt / (self.tau_hp + dt)
-            f -= self.f_lp
-        v = dxdth * wc - self.kf * f
-        if self.cff > 0.0:
-            # compression flow of the reference's change: dF/dt = (K A^2 / V) * dv
-            if self.f_ref_prev == self.f_ref_prev:
-                v += self.cff * (f_ref - self.f_ref_prev) / dt / self._kx(s, x_now)
-            self.f_ref_prev = f_ref
-        if v > self.vband:
-            self.direction = 1
-        elif v < -self.vband:
-            self.direction = -1
-        self.v = v
-        return v
+    # read-only views of the state (diagnostics)
+    @property
+    def direction(self) -> int:
+        return int(self.CS[S_DIR])
 
-    def _kx(self, s, x: float) -> float:
-        """Piston stiffness of the loaded chamber K A^2 / V (N/m), from the model."""
-        if s.p_rod * self.ar > s.p_cap * self.ac:
-            return self.kbulk * self.ar ** 2 / (self.v_rod0 + self.ar * (self.stroke - x))
-        return self.kbulk * self.ac ** 2 / (self.v_cap0 + self.ac * x)
+    @property
+    def mode(self) -> int:
+        return int(self.CS[S_MODE])
 
-    def _valves(self, v: float) -> tuple[float, float]:
-        """(valve_1a, valve_1b): meter-in opened with the flow, meter-out throttled."""
-        if self.direction > 0:      # extending: cap meters in through 1b, rod out through 1a
-            q_in, q_out = (self.ac * v, self.ar * v) if v > 0.0 else (0.0, 0.0)
-        else:
-            q_in, q_out = (-self.ar * v, -self.ac * v) if v < 0.0 else (0.0, 0.0)
-        u_in = self.u_in + q_in * self.in_scale
-        u_in = 1.0 if u_in > 1.0 else u_in
-        self.u_in_now = u_in
-        u_out = self.u_min + q_out * self.out_scale
-        u_out = u_in if u_out > u_in else u_out
-        return (u_out, u_in) if self.direction > 0 else (u_in, u_out)
-
-    def _rpm(self, q_signed: float) -> float:
-        """Pump speed for a flow (m^3/s), + = discharge at A (n > 0)."""
-        n = q_signed / self.disp_rpm
-        return self.nlim if n > self.nlim else (-self.nlim if n < -self.nlim else n)
-
-    def _flow_command(self, v: float) -> float:
-        # extending (v > 0): discharge at B into the cap, n < 0
-        return self._rpm(-self.ac * v) if v > 0.0 else self._rpm(-self.ar * v)
+    @property
+    def v(self) -> float:
+        return float(self.CS[S_V])
 
     def step(self, s, d, dt: float) -> Command:
-        v = self._velocity(s, d, dt)
-        ua, ub = self._valves(v)
-        return Command(self._flow_command(v), ua, ub)
+        o = self._out
+        control_step(self.CP, self.CS, self.g, self.PP, s.p_a, s.p_b, s.p_cap, s.p_rod,
+                     s.theta, d.theta, d.omega, d.alpha, dt, o)
+        return Command(float(o[0]), float(o[1]), float(o[2]), int(o[3]), float(o[4]),
+                       float(o[5]))
 
 
 class PoppetPressureControl(FlowControl):
@@ -365,7 +496,7 @@ class PoppetPressureControl(FlowControl):
 
     * eq. 10, the orifice law of the meter-in valve inverted:
       ``P_d = rho/2 (Q_in / (Cd A_PV))^2 + p_in`` with ``Cd A_PV`` the
-      meter-in valve's Cd A at its fixed opening and ``p_in`` the measured
+      meter-in valve's Cd A at its present opening and ``p_in`` the measured
       meter-in chamber pressure;
     * eq. 11, ``Q = (V0/K) d/dt (P_d - P_act)`` read as the flow that brings
       the discharge node from its measured pressure ``P_act`` to ``P_d``
@@ -377,69 +508,34 @@ class PoppetPressureControl(FlowControl):
 
     name = "proposed"
     label = "poppet-predicting pressure control"
-
-    def __init__(self, model: Model, params: ControllerParams | None = None):
-        super().__init__(model, params)
-        pm = self.params.pressure_mode
-        self.pred = PoppetPredictor(model, pm.predictor_substep)
-        self.cgain = pm.v0_over_k / pm.period
-        self.lift_on, self.lift_off = pm.lift_on, pm.lift_off
-        self.reset()
-
-    def reset(self, y0: float = 0.0) -> None:
-        super().reset(y0)
-        if hasattr(self, "pred"):
-            self.pred.reset(y0)
-        self.mode = MODE_FLOW
-
-    def _leak(self, s, p_d: float) -> float:
-        return 0.0
-
-    def step(self, s, d, dt: float) -> Command:
-        y = self.pred.step(s.p_a, s.p_b, dt)
-        v = self._velocity(s, d, dt)
-        ua, ub = self._valves(v)
-        if self.direction > 0:      # discharge at B, meter-in cap
-            lift, p_in, p_act = self.lx - y, s.p_cap, s.p_b
-        else:
-            lift, p_in, p_act = y, s.p_rod, s.p_a
-        if self.mode == MODE_FLOW:
-            if lift > self.lift_on:
-                self.mode = MODE_PRESSURE
-        elif lift < self.lift_off:
-            self.mode = MODE_FLOW
-        if self.mode == MODE_FLOW:
-            return Command(self._flow_command(v), ua, ub, MODE_FLOW, y)
-        a_in = self.ac if self.direction > 0 else self.ar
-        vv = v * self.direction
-        q_in = a_in * vv if vv > 0.0 else 0.0
-        r = q_in / (self.cdav * self.u_in_now)
-        p_d = 0.5 * self.rho * r * r + p_in
-        q = q_in + self.cgain * (p_d - p_act) + self._leak(s, p_d)
-        if q < 0.0:
-            q = 0.0
-        n = self._rpm(-q if self.direction > 0 else q)
-        return Command(n, ua, ub, MODE_PRESSURE, y, p_d)
+    kind = KIND_PROPOSED
 
 
 class LeakFeedforwardControl(PoppetPressureControl):
     """Our improvement, "PFCV leak feed-forward" (LFF): the proposed
     controller, plus, in pressure mode, the predicted flow that the still
-    open discharge port passes to tank at the demanded pressure P_d
-    (orifice law with the predicted lift; ``leak_gain`` times it) is added to
-    the pump flow.  Eq. 11 alone only replaces the leak after the pressure
-    has fallen short; the feed-forward supplies it before."""
+    open discharge port passes to tank (orifice law with the predicted lift;
+    ``leak_gain`` times it) is added to the pump flow.  Eq. 11 alone only
+    replaces the leak after the pressure has fallen short; the feed-forward
+    supplies it before.
+
+    The port pressure of the leak: the bench (``leak_at_measured = 0``) takes
+    the demanded P_d; the robot (``leak_at_measured = 1``) the measured
+    discharge-port pressure, the flow that actually leaves now.  With the
+    robot's force loop P_d (meter-in chamber pressure plus the valve drop)
+    is several MPa while the open port holds the node near tank pressure:
+    the leak at P_d (up to ~14 L/min, more than the pump's 9.6) saturated
+    the pump for the whole transit and overshot the torque at every PFCV
+    switch; the leak at the measured pressure is what eq. 11's balance
+    misses and does not overshoot."""
 
     name = "improved"
     label = "pressure control + PFCV leak feed-forward"
+    kind = KIND_IMPROVED
 
-    def __init__(self, model: Model, params: ControllerParams | None = None):
-        super().__init__(model, params)
-        self.leak_gain = self.params.improved.leak_gain
-
-    def _leak(self, s, p_d: float) -> float:
-        qa, qb = self.pred.flows(p_d, p_d)
-        return self.leak_gain * (qb if self.direction > 0 else qa)
+    @property
+    def leak_gain(self) -> float:
+        return float(self.CP[C_LEAK_GAIN])
 
 
 CONTROLLERS = {c.name: c for c in (FlowControl, PoppetPressureControl, LeakFeedforwardControl)}

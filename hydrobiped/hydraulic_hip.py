@@ -19,6 +19,14 @@ so hip flexion (positive hip pitch, thigh forward) is positive linkage theta
    step, dx/dtheta the four-bar lever arm at the circuit's joint angle);
    MuJoCo applies it over the next step.
 
+Cost: with noise-free sensors (the robot's model) the five stages run in
+one compiled kernel, :func:`hip_step` (sensor offset/quantisation, the
+controller's :func:`~hydrobiped.controllers.control_step`, the plant's
+:func:`~hydrobiped.circuit.advance`, the torque and a log row written into
+a preallocated array), one call per hip and physics step.  Noisy sensors
+take the Python path (``SensorModel.read``, ``controller.step``,
+``Circuit.step``) with the same arithmetic.
+
 ``reset()`` rebuilds all state (circuits, sensor noise streams, controllers,
 logs): two runs in one process give identical results.
 """
@@ -31,8 +39,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .circuit import MECH_PRESCRIBED, Circuit, Z_N, Z_PA, Z_PB, Z_PC, Z_PR, Z_TH, Z_Y
-from .controllers import Demand, load_controller_params, make_controller
+from numba import njit
+
+from .circuit import (MECH_PRESCRIBED, Circuit, Z_N, Z_OM, Z_PA, Z_PB, Z_PC, Z_PR, Z_TH, Z_Y,
+                      advance, cylinder_force)
+from .controllers import NCOUT, Demand, control_step, load_controller_params, make_controller
 from .linkage import kinematics
 from .params import Model, load_model, models_dir
 from .runlog import JointLog
@@ -65,12 +76,55 @@ def load_robot_controller_params(path=None):
     return load_controller_params(path)
 
 
+LOG_COLUMNS = ("t", "p_a", "p_b", "p_cap", "p_rod", "y", "y_pred", "mode", "n_cmd", "n",
+               "u1a", "u1b", "x", "force", "theta_d", "theta", "tau")
+_NCOL = len(LOG_COLUMNS)
+
+
+def _quant(v, q):
+    return q * math.floor(v / q + 0.5) if q > 0.0 else v
+
+
+_quant_nb = njit(cache=True)(_quant)
+
+
+@njit(cache=True)
+def hip_step(z, P, g, max_h, u, acc, CP, CS, gc, PP, sq, th, om, th_d, om_d, al_d, dt, t,
+             offset, out, log, k):
+    """One physics step of one hydraulic hip (noise-free sensors ``sq`` =
+    (pressure offset, pressure quantum, angle offset, angle quantum)): the
+    prescribed joint motion (linkage angle ``th``, rate ``om``), the sensor
+    reading, the controller, the circuit over ``dt``, the torque
+    ``tau = F dx/dtheta`` (returned) and the log row ``log[k]``."""
+    z[Z_TH] = th
+    z[Z_OM] = om
+    po, pq, ao, aq = sq[0], sq[1], sq[2], sq[3]
+    control_step(CP, CS, gc, PP, _quant_nb(z[Z_PA] + po, pq), _quant_nb(z[Z_PB] + po, pq),
+                 _quant_nb(z[Z_PC] + po, pq), _quant_nb(z[Z_PR] + po, pq),
+                 _quant_nb(z[Z_TH] + ao, aq), th_d, om_d, al_d, dt, out)
+    u[0], u[1], u[2] = out[0], out[1], out[2]
+    advance(z, u, u, P, g, dt, max_h, MECH_PRESCRIBED, acc)
+    x, dxdth, _, _, _, _, _ = kinematics(g, z[Z_TH])
+    force = cylinder_force(P, x, dxdth * z[Z_OM], z[Z_PC], z[Z_PR])
+    tau = force * dxdth
+    r = log[k]
+    r[0] = t + dt
+    r[1], r[2], r[3], r[4], r[5] = z[Z_PA], z[Z_PB], z[Z_PC], z[Z_PR], z[Z_Y]
+    r[6], r[7], r[8], r[9] = out[4], out[3], out[0], z[Z_N]
+    r[10], r[11], r[12], r[13] = out[1], out[2], x, force
+    r[14], r[15], r[16] = th_d + offset, z[Z_TH] + offset, tau
+    return tau
+
+
 @dataclass
 class _Side:
     circuit: Circuit
     sensors: SensorModel
     controller: object
-    log: dict
+    log: np.ndarray             # (n, len(LOG_COLUMNS)) rows, NaN where not written
+    sq: np.ndarray              # noise-free sensor offsets / quanta for hip_step
+    u: np.ndarray
+    out: np.ndarray
 
 
 class HydraulicHips:
@@ -102,64 +156,57 @@ class HydraulicHips:
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
         self.sides: dict[str, _Side] = {}
+        ms = self.model.sensors
+        sq = np.array([ms.pressure_offset, ms.pressure_quantum, ms.angle_offset,
+                       ms.angle_quantum])
         for i, side in enumerate(self.SIDES):
             c = Circuit(self.model, mode=MECH_PRESCRIBED)
             c.reset()
             s = SensorModel(self.model, seed=self.seed * 2 + i)
             ctl = make_controller(self.controller_name, self.cmodel, self.cparams)
             ctl.reset(0.0)
-            self.sides[side] = _Side(c, s, ctl, self._new_log())
+            self.sides[side] = _Side(c, s, ctl, self._new_log(), sq.copy(), np.zeros(3),
+                                     np.zeros(NCOUT))
         self.g = self.sides["left"].circuit.g
         self.k = {side: 0 for side in self.SIDES}
+        self._fused = not self.sides["left"].sensors.noisy
 
-    def _new_log(self) -> dict:
-        n = max(self.n_alloc, 1)
-        return {name: np.full(n, np.nan) for name in
-                ("t", "p_a", "p_b", "p_cap", "p_rod", "y", "y_pred", "mode", "n_cmd", "n",
-                 "u1a", "u1b", "x", "force", "theta_d", "theta", "tau")}
+    def _new_log(self) -> np.ndarray:
+        return np.full((max(self.n_alloc, 1), _NCOL), np.nan)
 
-    def _grow(self, log: dict) -> None:
-        for key, arr in log.items():
-            log[key] = np.concatenate([arr, np.full(arr.size, np.nan)])
+    @staticmethod
+    def _grow(log: np.ndarray) -> np.ndarray:
+        return np.concatenate([log, np.full(log.shape, np.nan)])
 
     # ------------------------------------------------------------- actuator
     def torque(self, side: str, t: float, theta: float, omega: float,
                theta_demand: float, omega_demand: float, dt: float,
                alpha_demand: float = 0.0) -> float:
         sd = self.sides[side]
+        k = self.k[side]
+        if k >= sd.log.shape[0]:
+            sd.log = self._grow(sd.log)
+        self.k[side] = k + 1
         c = sd.circuit
-        th = theta - self.offset
-        c.set_joint(th, omega)
+        off = self.offset
+        if self._fused:
+            ctl = sd.controller
+            return hip_step(c.z, c.P, c.g, c.max_h, sd.u, c.acc, ctl.CP, ctl.CS, ctl.g, ctl.PP,
+                            sd.sq, theta - off, omega, theta_demand - off, omega_demand,
+                            alpha_demand, dt, t, off, sd.out, sd.log, k)
+        # noisy sensors: the Python path (same arithmetic)
+        c.set_joint(theta - off, omega)
         sens = sd.sensors.read(t, c.z)
-        cmd = sd.controller.step(sens, Demand(theta_demand - self.offset, omega_demand,
+        cmd = sd.controller.step(sens, Demand(theta_demand - off, omega_demand,
                                               alpha_demand), dt)
         c.step(cmd.n_cmd, cmd.valve_1a, cmd.valve_1b, dt)
         z = c.z
         x, v, dxdth = c.piston()
         force = c.force()
         tau = force * dxdth
-        k = self.k[side]
-        log = sd.log
-        if k >= log["t"].size:
-            self._grow(log)
-        log["t"][k] = t + dt
-        log["p_a"][k] = z[Z_PA]
-        log["p_b"][k] = z[Z_PB]
-        log["p_cap"][k] = z[Z_PC]
-        log["p_rod"][k] = z[Z_PR]
-        log["y"][k] = z[Z_Y]
-        log["y_pred"][k] = cmd.y_pred
-        log["mode"][k] = cmd.mode
-        log["n_cmd"][k] = cmd.n_cmd
-        log["n"][k] = z[Z_N]
-        log["u1a"][k] = cmd.valve_1a
-        log["u1b"][k] = cmd.valve_1b
-        log["x"][k] = x
-        log["force"][k] = force
-        log["theta_d"][k] = theta_demand
-        log["theta"][k] = z[Z_TH] + self.offset
-        log["tau"][k] = tau
-        self.k[side] = k + 1
+        sd.log[k] = (t + dt, z[Z_PA], z[Z_PB], z[Z_PC], z[Z_PR], z[Z_Y], cmd.y_pred, cmd.mode,
+                     cmd.n_cmd, z[Z_N], cmd.valve_1a, cmd.valve_1b, x, force, theta_demand,
+                     z[Z_TH] + off, tau)
         return tau
 
     # ----------------------------------------------------------------- logs
@@ -170,8 +217,7 @@ class HydraulicHips:
         """The logged signals as :class:`JointLog` per side (hip pitch angles)."""
         out = {}
         for side, sd in self.sides.items():
-            n = self.k[side]
-            L = {k: v[:n] for k, v in sd.log.items()}
+            L = self.raw_log(side)
             out[side] = JointLog(
                 p_a=L["p_a"], p_b=L["p_b"], p_cap=L["p_cap"], p_rod=L["p_rod"],
                 poppet_y=L["y"], poppet_y_pred=L["y_pred"], mode=L["mode"].astype(np.int8),
@@ -182,7 +228,8 @@ class HydraulicHips:
 
     def raw_log(self, side: str) -> dict[str, np.ndarray]:
         n = self.k[side]
-        return {k: v[:n].copy() for k, v in self.sides[side].log.items()}
+        log = self.sides[side].log
+        return {name: log[:n, j].copy() for j, name in enumerate(LOG_COLUMNS)}
 
     @staticmethod
     def describe() -> str:

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from .circuit import K_LX, K_PCD, K_DPCR, K_RHO, _poppet, pack, pfcv_area
@@ -54,25 +55,43 @@ def port_flows(P, y, pa, pb):
 class PoppetPredictor:
     """Internal PFCV model of a controller.
 
-    ``PoppetPredictor(model, substep=2e-5)``; ``reset(y)``;
+    ``PoppetPredictor(model, substep=2e-5, state=None)``; ``reset(y)``;
     ``step(p_a, p_b, dt) -> y``; ``flows(p_a, p_b) -> (q_a, q_b)``.
+    ``state``: an optional 2-element float array holding (y, yd) (a view
+    into a controller's kernel state, so that the compiled controller and
+    this object share one poppet state).
     """
 
-    def __init__(self, model: Model, substep: float = 2e-5):
+    def __init__(self, model: Model, substep: float = 2e-5, state=None):
         self.P = pack(model)
         self.lx = model.pfcv.stroke
         self.h = substep
-        self.y = 0.0
-        self.yd = 0.0
+        self._s = np.zeros(2) if state is None else state
+
+    @property
+    def y(self) -> float:
+        return float(self._s[0])
+
+    @y.setter
+    def y(self, v: float) -> None:
+        self._s[0] = v
+
+    @property
+    def yd(self) -> float:
+        return float(self._s[1])
+
+    @yd.setter
+    def yd(self, v: float) -> None:
+        self._s[1] = v
 
     def reset(self, y: float = 0.0, yd: float = 0.0) -> None:
-        self.y = min(max(y, 0.0), self.lx)
-        self.yd = yd
+        self._s[0] = min(max(y, 0.0), self.lx)
+        self._s[1] = yd
 
     def step(self, p_a: float, p_b: float, dt: float) -> float:
-        self.y, self.yd = predict(self.P, self.y, self.yd, p_a, p_b, dt, self.h)
-        return self.y
+        s = self._s
+        s[0], s[1] = predict(self.P, s[0], s[1], p_a, p_b, dt, self.h)
+        return float(s[0])
 
     def flows(self, p_a: float, p_b: float) -> tuple[float, float]:
-        return port_flows(self.P, self.y, p_a, p_b)
-
+        return port_flows(self.P, self._s[0], p_a, p_b)

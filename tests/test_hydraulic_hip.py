@@ -1,14 +1,20 @@
 """Hydraulic hip-pitch actuator for the walk (hydrobiped/hydraulic_hip.py) with
 the robot's controller gains (models/controller_robot.toml)."""
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from hydrobiped import walk
-from hydrobiped.controllers import load_controller_params
+from hydrobiped.controllers import Demand, load_controller_params, make_controller
+from hydrobiped.params import load_model
+from hydrobiped.sensors import Sensors
 from hydrobiped.hydraulic_hip import (HIP_OFFSET_RAD, HydraulicHips,
-                                      load_robot_controller_params, robot_controller_path)
+                                      load_robot_controller_params, robot_controller_path,
+                                      robot_hip_model_path)
+
+DATA = Path(__file__).parent / "data" / "controller_commands.npz"
 
 STEPS = 4
 
@@ -63,12 +69,80 @@ def test_two_runs_identical(ctl):
 
 
 def test_short_hydraulic_walk_tracking(hyd_walk):
-    """Measured (proposed, 4 steps, walk.py/gait.py of this commit): no fall,
-    hip max error 1.43 / 1.60 deg (L/R), RMS 0.20 / 0.23 deg.  Target 1.6 deg:
-    met on the left, on the edge on the right (1.603): threshold 1.65."""
+    """Measured (proposed, 4 steps, models/controller_robot.toml, walk.py /
+    gait.py of commit b13da3d): no fall, hip max error 1.43 / 1.60 deg (L/R),
+    RMS 0.21 / 0.23 deg; the paper's walking target is 1.6 deg.  Fixed
+    threshold 1.65 deg (the walk's balance is being reworked: re-measure
+    when it lands)."""
     _, r = hyd_walk
     assert not r.fell
     assert r.steps_completed == STEPS
     for s in ("left", "right"):
         assert r.hip_pitch_max_err_deg[s] < 1.65
         assert r.hip_pitch_rms_err_deg[s] < 0.3
+
+
+# -- the compiled controller kernel against the former pure-Python controllers -----
+
+def _recorded_params(case):
+    """The gains the recording was made with: the bench file, and for the
+    robot cases the robot additions of the former models/controller_robot.toml."""
+    if case == "bench":
+        return load_model(), load_controller_params()
+    p = load_controller_params().replace(**{
+        "feedback.force_gain": 3e-3, "feedback.load_model": 0.0,
+        "feedback.servo_kp": 4000.0, "feedback.servo_kd": 80.0,
+        "feedback.rate_lowpass": 0.002, "feedback.compression_ff": 1.0})
+    if case == "robot_lm":
+        p = p.replace(**{"improved.leak_at_measured": 1.0})
+    return load_model(robot_hip_model_path()), p
+
+
+@pytest.mark.parametrize("case,name", [(c, n) for c in ("bench", "robot")
+                                       for n in ("baseline", "proposed", "improved")]
+                         + [("robot_lm", "improved")])
+def test_kernel_reproduces_recorded_python_commands(case, name):
+    """tests/data/controller_commands.npz: sensor readings, demands and the
+    commands (n, u1a, u1b, mode, y_pred, P_d) of the pure-Python controllers
+    (before the kernel), 400 steps of a closed loop on the circuit with a
+    1.5 Hz sine (robot cases: in pressure mode 70-80 % of the time).  The
+    kernel must give the same commands bit for bit."""
+    R = np.load(DATA)
+    S, D, C = (R[f"{case}_{name}_{k}"] for k in ("sensors", "demand", "commands"))
+    m, p = _recorded_params(case)
+    c = make_controller(name, m, p)
+    c.reset(0.0)
+    out = []
+    for s, d in zip(S, D):
+        cmd = c.step(Sensors(*s), Demand(*d), 1e-3)
+        out.append((cmd.n_cmd, cmd.valve_1a, cmd.valve_1b, cmd.mode, cmd.y_pred, cmd.p_demand))
+    np.testing.assert_array_equal(np.array(out), C)
+
+
+@pytest.mark.parametrize("ctl", ["baseline", "proposed", "improved"])
+def test_fused_kernel_equals_python_path(ctl):
+    """hip_step (sensors + controller + circuit + torque + log in one kernel)
+    against the Python path (SensorModel.read, controller.step, Circuit.step)."""
+    h = HydraulicHips(ctl, seed=1)
+    a = _drive(h, 300)
+    h._fused = False
+    b = {}
+    h.reset()
+    h._fused = False
+    for k in range(300):
+        t = k * 1e-3
+        for j, side in enumerate(HydraulicHips.SIDES):
+            th = 0.3 * math.sin(2 * math.pi * 1.2 * t + j)
+            om = 0.3 * 2 * math.pi * 1.2 * math.cos(2 * math.pi * 1.2 * t + j)
+            h.torque(side, t, th + 0.002, om, th, om, 1e-3)
+    b = {s: h.raw_log(s) for s in HydraulicHips.SIDES}
+    for s in HydraulicHips.SIDES:
+        for k in a[s]:
+            np.testing.assert_array_equal(a[s][k], b[s][k])
+
+
+def test_log_grows_past_preallocation():
+    h = HydraulicHips("proposed", n_steps=10)
+    _drive(h, 25)
+    L = h.raw_log("left")
+    assert L["t"].size == 25 and np.all(np.isfinite(L["tau"]))
