@@ -15,7 +15,8 @@ Builds, on a uniform time grid (default 100 Hz), the task-space targets that
 * CoM (x, y) from Kajita's preview control of the cart-table (linear inverted
   pendulum) model, gains from ``scipy.linalg.solve_discrete_are``;
 * pelvis yaw (pelvic rotation: the hip of the leading leg forward) and roll
-  (pelvic list: swing-side hip lowered in single support), both cancelled in
+  (``pelvis_roll_amp``, pelvic list; 0 by default: with the current
+  stabiliser any list of 1-3 deg made some step length fall), both cancelled in
   the trunk by the 2-DoF waist (waist_yaw = -yaw, waist_roll = -roll, pelvis
   rotation = Rx(roll) Rz(yaw) so the trunk stays exactly upright);
 * pelvis height: as high as the legs allow with the knees at least
@@ -55,11 +56,18 @@ class GaitParams:
     toe_rise_lead: float = 0.15        # s, heel starts rising before double support
     zmp_heel: float = -0.04            # m, ZMP x (from the ankle) while on the heel rocker
     zmp_toe: float = 0.15              # m, ZMP x while on the toe rocker (toe segment)
+    zmp_toe_frac: float = 0.6          # the toe ZMP is at most this fraction of the step
+                                       # length ahead of the stance ankle, so the CoM is
+                                       # near the middle of the feet in double support
+                                       # (short steps; 0.25 m steps are unchanged)
     zmp_flat_start: float = 0.0        # m, SS start if the foot did not land on the heel
     zmp_flat_end: float = 0.05         # m, SS end if the foot does not toe off
     zmp_inset: float = 0.0             # m, ZMP y moved towards the centre
     pelvis_yaw_amp: float = np.deg2rad(6.0)    # rad, at 0.25 m steps (scaled)
-    pelvis_roll_amp: float = np.deg2rad(3.0)   # rad, swing-side hip lowered
+    pelvis_roll_amp: float = 0.0       # rad, > 0: swing-side hip lowered in single
+                                       # support, < 0 raised; 0 by default: 3 deg made
+                                       # 0.15 m steps fall sideways, +-1 deg made
+                                       # 0.25 / 0.3 m steps fall (8-step runs)
     knee_min: float = np.deg2rad(4.0)  # rad, least knee flexion the height plan allows
     height_window: float = 0.08        # s, smoothing window of the pelvis height
     start_time: float = 1.2            # s standing before the first step
@@ -230,6 +238,10 @@ def _foot_trajectories(p: GaitParams, t: np.ndarray, steps: list[Footstep]):
     return out
 
 
+def _zmp_toe(p: GaitParams) -> float:
+    return min(p.zmp_toe, p.zmp_toe_frac * p.step_length)
+
+
 def _zmp_reference(p: GaitParams, t: np.ndarray, steps: list[Footstep]):
     """Piecewise-linear ZMP reference consistent with the foot rockers.
 
@@ -249,7 +261,7 @@ def _zmp_reference(p: GaitParams, t: np.ndarray, steps: list[Footstep]):
         nxt = next((s for s in steps[k + 1:] if s.side == stance), None)
         toe_off = nxt is not None and nxt.toe_off
         x0 = p.zmp_heel if landed_heel[stance] else p.zmp_flat_start
-        x1 = p.zmp_toe if toe_off else p.zmp_flat_end
+        x1 = _zmp_toe(p) if toe_off else p.zmp_flat_end
         xs = feet[stance]
         kt.append(st.t_lift)
         kv.append((xs + x0, ys[stance]))

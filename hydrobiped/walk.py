@@ -23,15 +23,28 @@ Hip pitch convention: ``theta`` is the ``<side>_hip_pitch`` joint angle in rad,
 positive = flexion (thigh swings forward), zero with the thigh parallel to the
 pelvis z axis; ``omega`` its rate in rad/s; positive torque flexes the hip.
 
-Balance feedback (all gains below in ``BalanceGains``):
+Balance feedback (all gains below in ``BalanceGains``), every step:
 
-* body attitude: pelvis roll / pitch error (measured vs planned) and the
-  pelvis angular rate, PD -> stance ankle roll / pitch set-points (rotates
-  the body back over the feet) and a share to the stance hip roll;
-* CoM feedback: horizontal CoM position / velocity error w.r.t. the plan,
-  PD -> stance ankle pitch / roll (moves the ZMP to push the CoM back);
-* feedback is applied to the feet that are planned to be on the ground
-  (both in double support) and faded in over the first 0.5 s.
+* DCM (capture point) feedback: xi = c + c'/omega (omega = sqrt(g / zc)),
+  measured CoM relative to the supporting feet (their drift from the plan is
+  removed), error to the plan's xi_ref -> desired ZMP offset
+  ``dp = (1 + dcm_k / omega) (xi - xi_ref)`` (limited to ``zmp_max``);
+* ZMP tracking: the desired offset goes to the stance ankles as an angle
+  offset ``-ank_ff * dp`` (about m g / kp_ankle: the torque that moves the
+  CoP by dp) plus an optional leaky integral of (desired - measured ZMP
+  offset), the measured ZMP low-passed (``zmp_tau``) and only while a flat
+  foot carries > 100 N (``zmp_ki``, off by default: it destabilised);
+* body attitude: pelvis roll / pitch error and rate, PD -> stance ankles;
+* double support: the same offsets on both planned ground feet (the load
+  split is left to the position servos);
+* swing foot: the body attitude error is cancelled in the swing ankle so the
+  foot lands with the planned (heel-first) attitude;
+* everything is faded in over the first 0.5 s.
+
+Contacts (points, world-frame force vectors on the robot, support polygon)
+are sampled every ``CONTACT_PERIOD`` (20 ms) into ``WalkResult.contacts`` /
+``support_polygon`` / ``t_contacts``.  A KeyboardInterrupt in the loop stops
+it and returns the partial result (``interrupted=True``).
 
 Fall detection: pelvis origin below 0.55 m (nominal 0.88 m) or trunk tilted
 more than 35 deg from vertical (checked every 10 ms); the run stops there.
@@ -113,25 +126,30 @@ class DelayedServoHipActuator:
 
 @dataclass(frozen=True)
 class BalanceGains:
-    # defaults: found by a small random search after the preview-control
-    # fix (gait.preview_gains); they walk 4, 8 and 20 steps of 0.25 m with
-    # the stiff servo hips but are NOT robust (0.2 m steps and the lagging
-    # weak hip fall), see the report / tests marked xfail.
+    """Gains of the stabiliser (see the module docstring)."""
+    # body attitude (pelvis roll / pitch error and rate) -> stance ankles
     att_kp: float = 0.5      # rad ankle per rad pelvis tilt
     att_kd: float = 0.2      # rad ankle per rad/s pelvis rate
-    com_kp: float = 0.0      # rad ankle per m CoM error
-    com_kd: float = 0.1      # rad ankle per m/s CoM velocity error
+    # DCM (capture point) feedback: desired ZMP offset
+    #   dp_d = (1 + dcm_k / omega) * (xi - xi_ref),  xi = c + c' / omega
+    dcm_k: float = 2.0       # 1/s, DCM error decay rate
+    zmp_max: float = 0.08    # m, limit of the desired ZMP offset
+    # ZMP -> ankle: feed-forward angle per m of desired ZMP offset (about
+    # m g / kp_ankle) plus an integral on the measured-ZMP error
+    ank_ff: float = 0.15     # rad per m
+    zmp_ki: float = 0.0      # rad/s per m of (desired - measured) ZMP offset
+    zmp_leak: float = 0.3    # s, leak of the integral
+    zmp_tau: float = 0.01    # s, low-pass of the measured ZMP
+    int_max: float = 0.08    # rad, limit of the integral term
+    # swing foot: cancel the body attitude error in the swing ankle
+    swing_att: float = 1.0
     hip_roll_share: float = 0.0  # fraction of the roll correction on the hip roll
     fade_in: float = 0.5     # s
-    # foot damping control (stance foot flat phase, single support):
-    # d(offset)/dt = cop_gain * (CoP - CoP_desired) - offset / cop_leak
-    cop_gain: float = 0.0    # rad/s per m
-    cop_leak: float = 0.3    # s
-    dcm_gain: float = 1.0    # desired CoP shift per m of CoM error (+ per m/s * dcm_tau)
-    dcm_tau: float = 0.29    # s, sqrt(zc / g)
-    cop_max: float = 0.15    # rad, offset limit
     foot_relative: bool = True   # CoM error relative to the supporting feet
     drift_tau: float = 0.05      # s, low-pass of the support-foot drift
+
+
+CONTACT_PERIOD = 0.02   # s, contact / support polygon sampling of WalkResult
 
 
 @dataclass
@@ -164,13 +182,26 @@ class WalkResult:
     com: np.ndarray = field(repr=False)            # (n, 3) m
     com_ref: np.ndarray = field(repr=False)        # (n, 2) m
     joint_names: tuple = field(default=("root",) + rb.JOINT_NAMES, repr=False)
+    # start of the error-scoring window (the first step starts), s
+    score_start_s: float = 0.0
+    # True if the loop was stopped by KeyboardInterrupt (partial result)
+    interrupted: bool = False
+    # contacts sampled every CONTACT_PERIOD at the times t_contacts: per frame
+    # (points (k, 3), force vectors on the robot (k, 3)), world frame, and the
+    # support polygon (convex hull of the loaded foot contact points on the
+    # ground, (h, 3) vertices counter-clockwise; the recorder closes the loop)
+    t_contacts: np.ndarray | None = field(default=None, repr=False)
+    contacts: list | None = field(default=None, repr=False)
+    support_polygon: list | None = field(default=None, repr=False)
+    process_time_s: float = 0.0      # CPU time of the whole run (plan + sim)
 
     def summary(self) -> dict:
         keys = ("fell", "fall_time_s", "steps_planned", "steps_completed",
                 "distance_m", "sim_time_s", "wall_time_s", "plan_time_s",
                 "realtime_factor", "hip_pitch_max_err_deg", "hip_pitch_rms_err_deg",
                 "knee_stance_max_flexion_deg", "knee_max_flexion_incl_toe_off_deg",
-                "ik_max_pos_residual_m", "ik_max_rot_residual_rad", "total_mass_kg")
+                "ik_max_pos_residual_m", "ik_max_rot_residual_rad", "total_mass_kg",
+                "interrupted")
         return {k: getattr(self, k) for k in keys}
 
 
@@ -189,6 +220,61 @@ def _rot_to_rpy(R):
     return roll, pitch
 
 
+def convex_hull_xy(p: np.ndarray) -> np.ndarray:
+    """Convex hull (counter-clockwise, not closed) of points p (k, >=2) in
+    the xy plane (Andrew's monotone chain); returns indices into p."""
+    k = len(p)
+    if k < 3:
+        return np.arange(k)
+    order = sorted(range(k), key=lambda i: (p[i, 0], p[i, 1]))
+
+    def cross(o, a, b):
+        return ((p[a, 0] - p[o, 0]) * (p[b, 1] - p[o, 1])
+                - (p[a, 1] - p[o, 1]) * (p[b, 0] - p[o, 0]))
+    lower, upper = [], []
+    for i in order:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], i) <= 1e-12:
+            lower.pop()
+        lower.append(i)
+    for i in reversed(order):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], i) <= 1e-12:
+            upper.pop()
+        upper.append(i)
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def _contact_frame(m, d, geom_side, f6):
+    """(points (k, 3), forces on the robot (k, 3)) of the foot contacts and
+    the support polygon (h, 3) at z = 0 of the loaded ones."""
+    nc = d.ncon
+    pts = np.zeros((0, 3))
+    frc = np.zeros((0, 3))
+    if nc:
+        con = d.contact
+        keep = geom_side[con.geom[:nc].max(axis=1)] >= 0
+        idx = np.flatnonzero(keep)
+        pts = con.pos[idx].copy()
+        frc = np.zeros((len(idx), 3))
+        for j, i in enumerate(idx):
+            mujoco.mj_contactForce(m, d, int(i), f6)
+            # contact frame rows: normal, tangent 1, tangent 2; the force acts
+            # on geom2 (the robot's foot sphere: floor is geom1? check order)
+            fr = con.frame[i].reshape(3, 3)
+            fw = fr.T @ f6[:3]
+            # make it the force on the robot (normal force pushes up)
+            if fw[2] < 0.0:
+                fw = -fw
+            frc[j] = fw
+    loaded = frc[:, 2] > 1.0 if len(frc) else np.zeros(0, bool)
+    lp = pts[loaded]
+    if len(lp):
+        h = convex_hull_xy(lp)
+        poly = np.c_[lp[h, :2], np.zeros(len(h))]
+    else:
+        poly = np.zeros((0, 3))
+    return (pts, frc), poly
+
+
 def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96,
              hip_actuator: HipActuator | None = None, seed: int = 0,
              progress: Callable[[float], None] | None = None,
@@ -201,9 +287,11 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
     (seed 0: none), so the run is a pure function of its arguments.
     ``progress(fraction)`` is called every simulated 0.1 s; ``log(signals)``
     every physics step with a small dict (t, hip theta/demand/torque, foot
-    forces).
+    forces).  A KeyboardInterrupt during the simulation loop stops it and
+    returns what ran (``interrupted=True``); one during planning propagates.
     """
     wall0 = time.perf_counter()
+    cpu0 = time.process_time()
     hip = hip_actuator if hip_actuator is not None else ServoHipActuator()
     gains = gains if gains is not None else BalanceGains()
     if params is None:
@@ -211,13 +299,13 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
     robot = rb.load_robot()
     m = robot.mj_model
     d = mujoco.MjData(m)
-    plan, ikres, _info = ikm.solve_gait(robot, params)
+    plan, ikres, info = ikm.solve_gait(robot, params)
+    omega = float(np.sqrt(gt.G / info["com_height"]))
 
     # ---- joint references at 1 kHz (cubic spline through the IK samples)
     n = int(round(plan.t[-1] / DT)) + 1
     t_sim = np.arange(n) * DT
     servo_q = np.array([robot.joint_qpos(j) for j in SERVO_JOINTS])
-    servo_v = np.array([robot.joint_qvel(j) for j in SERVO_JOINTS])
     servo_act = np.array([robot.actuator_id(f"{j}_servo") for j in SERVO_JOINTS])
     kp = m.actuator_gainprm[servo_act, 0]
     kv = -m.actuator_biasprm[servo_act, 2]
@@ -238,15 +326,15 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
     roll_ref, pitch_ref = interp(roll_ref), interp(pitch_ref)
     com_ref = np.stack([interp(ikres.com[:, 0]), interp(ikres.com[:, 1])], axis=1)
     comv_ref = np.gradient(com_ref, DT, axis=0)
+    xi_ref = com_ref + comv_ref / omega
     zmp_ref = np.stack([interp(plan.zmp_ref[:, 0]), interp(plan.zmp_ref[:, 1])], axis=1)
     on_ground = np.stack([interp(plan.contact[s].astype(float)) > 0.5 for s in rb.SIDES], 1)
     heel_up = np.stack([interp(plan.foot_pitch[s]) > 1e-4 for s in rb.SIDES], 1)
     support = on_ground & ~heel_up            # stance: heel contact .. heel rise
     fb_w = on_ground.astype(float)
+    sw_w = (~on_ground).astype(float) * gains.swing_att
     # support-relative CoM error: the plan's world frame is shifted by the
     # (weighted) drift of the supporting soles from their planned positions
-    # (feet land short / slip), so the feedback servos the CoM relative to
-    # the feet, not to an absolute position the feet no longer match.
     wsup = on_ground.astype(float)
     wsup /= np.maximum(wsup.sum(axis=1, keepdims=True), 1.0)
     foot_plan = np.stack([np.stack([interp(plan.foot_pos[s][:, i]) for i in range(2)], 1)
@@ -265,8 +353,7 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
     # geom -> foot side (0 left, 1 right, -1 other)
     geom_side = np.full(m.ngeom, -1)
     for g in range(m.ngeom):
-        b = m.geom_bodyid[g]
-        name = m.body(b).name
+        name = m.body(m.geom_bodyid[g]).name
         if name.startswith("left_foot") or name.startswith("left_toe"):
             geom_side[g] = 0
         elif name.startswith("right_foot") or name.startswith("right_toe"):
@@ -293,115 +380,136 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
     rec_f = np.zeros((n, 2))
     rec_zmp = np.full((n, 2), np.nan)
     rec_com = np.zeros((n, 3))
-    fell, fall_k = False, None
+    c_every = max(int(round(CONTACT_PERIOD / DT)), 1)
+    c_t, c_list, c_poly = [], [], []
+    f6 = np.zeros(6)
+    fell, fall_k, interrupted = False, None, False
     qpos, qvel, ctrl = d.qpos, d.qvel, d.ctrl
+    sub_com, sub_vel = d.subtree_com[pelvis_id], d.subtree_linvel[pelvis_id]
+    site_xpos = d.site_xpos
     g_att_p, g_att_d = gains.att_kp, gains.att_kd
+    k_dcm = 1.0 + gains.dcm_k / omega
+    zmax, a_ff = gains.zmp_max, gains.ank_ff
+    a_z = DT / max(gains.zmp_tau, DT)
+    ki, leak, imax = gains.zmp_ki, DT / gains.zmp_leak, gains.int_max
+    hrs = gains.hip_roll_share
+    zf = np.zeros(2)          # filtered measured ZMP offset from the reference
+    zf_ok = False
+    ix = iy = 0.0             # integral ankle terms (pitch, roll) [rad]
     sides = rb.SIDES
     plan_time = time.perf_counter() - wall0
-    off_p = np.zeros(2)      # foot damping offsets (ankle pitch / roll) [rad]
-    off_r = np.zeros(2)
-    cop_on = gains.cop_gain > 0.0
     k = 0
-    for k in range(n):
-        t = k * DT
-        # -- measurements
-        roll, pitch, _ = _quat_to_rpy(qpos[3:7])
-        wx, wy = qvel[3], qvel[4]
-        com = d.subtree_com[pelvis_id]
-        e_roll = roll - roll_ref[k]
-        e_pitch = pitch - pitch_ref[k]
-        if a_drift:
-            ws = wsup[k]
-            sp = d.site_xpos
-            dr = (ws[0] * (sp[sole_sid[0], :2] - foot_plan[k, 0])
-                  + ws[1] * (sp[sole_sid[1], :2] - foot_plan[k, 1]))
-            drift += a_drift * (dr - drift)
-        ex = com[0] - com_ref[k, 0] - drift[0]
-        ey = com[1] - com_ref[k, 1] - drift[1]
-        evx = d.subtree_linvel[pelvis_id][0] - comv_ref[k, 0] if gains.com_kd else 0.0
-        evy = d.subtree_linvel[pelvis_id][1] - comv_ref[k, 1] if gains.com_kd else 0.0
-        # -- feedback (ankle dorsiflexion positive tilts the shank forward)
-        u_pitch = -(g_att_p * e_pitch + g_att_d * wy
-                    + gains.com_kp * ex + gains.com_kd * evx)
-        u_roll = (g_att_p * e_roll + g_att_d * wx
-                  + gains.com_kp * (-ey) + gains.com_kd * (-evy))
-        w = fb_w[k] * fade[k]
-        c = ctrl_ff[k].copy()
-        c[ank_p] += w * u_pitch + off_p
-        c[ank_r] += off_r
-        c[ank_r] += w * u_roll * (1.0 - gains.hip_roll_share)
-        c[hip_r] += w * u_roll * gains.hip_roll_share
-        ctrl[servo_act] = c
-        # -- hip pitch actuator
-        for i, s in enumerate(sides):
-            th, om = qpos[hip_q[i]], qvel[hip_v[i]]
-            tau = hip.torque(s, t, th, om, hip_dem[k, i], hip_dem_v[k, i], DT)
-            ctrl[hip_act[i]] = tau
-            rec_ha[k, i] = th
-            rec_ht[k, i] = tau
-        rec_hd[k] = hip_dem[k]
-        rec_q[k] = qpos
-        rec_com[k] = com
-        # -- contact forces / ZMP (from the previous step's solution)
-        nc = d.ncon
-        if nc:
-            con = d.contact
-            adr = con.efc_address[:nc]
-            fn = d.efc_force[adr[:, None] + pyr].sum(axis=1)
-            gs = geom_side[con.geom[:nc].max(axis=1)]
-            rec_f[k, 0] = fn[gs == 0].sum()
-            rec_f[k, 1] = fn[gs == 1].sum()
-            ftot = fn.sum()
-            if ftot > 1.0:
-                rec_zmp[k] = fn @ con.pos[:nc, :2] / ftot
-            if cop_on:
-                # foot damping control on the single-support stance foot
-                sup = support[k]
-                vx = d.subtree_linvel[pelvis_id][0] - comv_ref[k, 0]
-                vy = d.subtree_linvel[pelvis_id][1] - comv_ref[k, 1]
-                pdx = zmp_ref[k, 0] + gains.dcm_gain * (ex + gains.dcm_tau * vx)
-                pdy = zmp_ref[k, 1] + gains.dcm_gain * (ey + gains.dcm_tau * vy)
-                for i in (0, 1):
-                    fi = rec_f[k, i]
-                    if sup[i] and not sup[1 - i] and fi > 100.0:
-                        mi = gs == i
-                        cx = fn[mi] @ con.pos[:nc, 0][mi] / fi
-                        cy = fn[mi] @ con.pos[:nc, 1][mi] / fi
-                        off_p[i] += DT * (gains.cop_gain * (cx - pdx) - off_p[i] / gains.cop_leak)
-                        off_r[i] += DT * (gains.cop_gain * (cy - pdy) - off_r[i] / gains.cop_leak)
-                    else:
-                        off_p[i] -= DT * off_p[i] / gains.cop_leak
-                        off_r[i] -= DT * off_r[i] / gains.cop_leak
-                np.clip(off_p, -gains.cop_max, gains.cop_max, out=off_p)
-                np.clip(off_r, -gains.cop_max, gains.cop_max, out=off_r)
-        if log is not None:
-            log({"t": t, "hip_theta": rec_ha[k].copy(), "hip_demand": rec_hd[k].copy(),
-                 "hip_torque": rec_ht[k].copy(), "foot_force": rec_f[k].copy()})
-        mujoco.mj_step(m, d)
-        if k % 10 == 0:
-            tilt = np.arccos(np.clip(d.xmat[trunk_id][8], -1.0, 1.0))
-            if qpos[2] < FALL_PELVIS_Z or tilt > FALL_TILT or not np.isfinite(qpos[2]):
-                fell, fall_k = True, k
-                break
-            if progress is not None and k % 100 == 0:
-                progress(k / (n - 1))
-    n_done = (fall_k + 1) if fell else n
+    try:
+        for k in range(n):
+            t = k * DT
+            # -- measurements
+            roll, pitch, _ = _quat_to_rpy(qpos[3:7])
+            wx, wy = qvel[3], qvel[4]
+            e_roll = roll - roll_ref[k]
+            e_pitch = pitch - pitch_ref[k]
+            if a_drift:
+                ws = wsup[k]
+                dr = (ws[0] * (site_xpos[sole_sid[0], :2] - foot_plan[k, 0])
+                      + ws[1] * (site_xpos[sole_sid[1], :2] - foot_plan[k, 1]))
+                drift += a_drift * (dr - drift)
+            # DCM error (support relative) -> desired ZMP offset
+            exx = sub_com[0] - drift[0] + sub_vel[0] / omega - xi_ref[k, 0]
+            exy = sub_com[1] - drift[1] + sub_vel[1] / omega - xi_ref[k, 1]
+            w = fade[k]
+            pdx = min(max(k_dcm * exx, -zmax), zmax) * w
+            pdy = min(max(k_dcm * exy, -zmax), zmax) * w
+            # -- contact forces / measured ZMP (previous step's solution)
+            nc = d.ncon
+            ftot = 0.0
+            if nc:
+                con = d.contact
+                fn = d.efc_force[con.efc_address[:nc, None] + pyr].sum(axis=1)
+                gs = geom_side[con.geom[:nc].max(axis=1)]
+                f0 = fn[gs == 0].sum()
+                f1 = fn[gs == 1].sum()
+                rec_f[k, 0], rec_f[k, 1] = f0, f1
+                ftot = f0 + f1
+                if ftot > 1.0:
+                    zm = fn @ con.pos[:nc, :2] / ftot
+                    rec_zmp[k] = zm
+                    if ftot > 100.0:
+                        if zf_ok:
+                            zf += a_z * (zm - zmp_ref[k] - zf)
+                        else:
+                            zf[:] = zm - zmp_ref[k]
+                            zf_ok = True
+            # -- ZMP tracking integral (only while a flat foot supports)
+            if ki and ftot > 100.0 and (support[k, 0] or support[k, 1]):
+                ix += DT * ki * (pdx - zf[0]) - leak * ix
+                iy += DT * ki * (pdy - zf[1]) - leak * iy
+                ix = min(max(ix, -imax), imax)
+                iy = min(max(iy, -imax), imax)
+            else:
+                ix -= leak * ix
+                iy -= leak * iy
+            # -- ankle commands (dorsiflexion positive; ZMP forward needs
+            #    plantar flexion, ZMP left needs negative ankle roll)
+            u_pitch = -(g_att_p * e_pitch + g_att_d * wy) * w - a_ff * pdx - ix
+            u_roll = (g_att_p * e_roll + g_att_d * wx) * w - a_ff * pdy - iy
+            c = ctrl_ff[k].copy()
+            fw = fb_w[k]
+            sw = sw_w[k] * w
+            c[ank_p] += fw * u_pitch + sw * e_pitch
+            c[ank_r] += fw * u_roll * (1.0 - hrs) - sw * e_roll
+            if hrs:
+                c[hip_r] += fw * u_roll * hrs
+            ctrl[servo_act] = c
+            # -- hip pitch actuator
+            for i, s in enumerate(sides):
+                th, om = qpos[hip_q[i]], qvel[hip_v[i]]
+                tau = hip.torque(s, t, th, om, hip_dem[k, i], hip_dem_v[k, i], DT)
+                ctrl[hip_act[i]] = tau
+                rec_ha[k, i] = th
+                rec_ht[k, i] = tau
+            rec_hd[k] = hip_dem[k]
+            rec_q[k] = qpos
+            rec_com[k] = sub_com
+            if k % c_every == 0:
+                cf, poly = _contact_frame(m, d, geom_side, f6)
+                c_t.append(t)
+                c_list.append(cf)
+                c_poly.append(poly)
+            if log is not None:
+                log({"t": t, "hip_theta": rec_ha[k].copy(), "hip_demand": rec_hd[k].copy(),
+                     "hip_torque": rec_ht[k].copy(), "foot_force": rec_f[k].copy()})
+            mujoco.mj_step(m, d)
+            if k % 10 == 0:
+                tilt = np.arccos(min(max(d.xmat[trunk_id][8], -1.0), 1.0))
+                if qpos[2] < FALL_PELVIS_Z or tilt > FALL_TILT or not np.isfinite(qpos[2]):
+                    fell, fall_k = True, k
+                    break
+                if progress is not None and k % 100 == 0:
+                    progress(k / (n - 1))
+    except KeyboardInterrupt:
+        interrupted = True
+    if interrupted:
+        n_done = k               # row k may be incomplete
+        c_keep = sum(1 for tc in c_t if tc < n_done * DT - 1e-12)
+        c_t, c_list, c_poly = c_t[:c_keep], c_list[:c_keep], c_poly[:c_keep]
+    else:
+        n_done = (fall_k + 1) if fell else n
     wall = time.perf_counter() - wall0
+    cpu = time.process_time() - cpu0
     t_end = n_done * DT
     sl = slice(0, n_done)
     # ---- figures
     steps_completed = sum(1 for st in plan.footsteps if st.t_land + params.double_support <= t_end)
     com0 = rec_com[0, 0]
-    distance = float(rec_com[n_done - 1, 0] - com0)
+    distance = float(rec_com[max(n_done - 1, 0), 0] - com0)
     walking = (t_sim[sl] >= params.start_time)
     err = np.rad2deg(rec_hd[sl] - rec_ha[sl])[walking]
     hip_max = {s: float(np.abs(err[:, i]).max()) if len(err) else 0.0 for i, s in enumerate(sides)}
     hip_rms = {s: float(np.sqrt(np.mean(err[:, i] ** 2))) if len(err) else 0.0
                for i, s in enumerate(sides)}
     knees = np.rad2deg(rec_q[sl][:, knee_q])
-    kst = float(np.max(np.where(support[sl], knees, -np.inf)))
-    kall = float(np.max(np.where(on_ground[sl], knees, -np.inf)))
-    if progress is not None:
+    kst = float(np.max(np.where(support[sl], knees, -np.inf))) if n_done else 0.0
+    kall = float(np.max(np.where(on_ground[sl], knees, -np.inf))) if n_done else 0.0
+    if progress is not None and not interrupted:
         progress(1.0)
     return WalkResult(
         fell=fell, fall_time_s=(fall_k * DT if fell else None),
@@ -414,4 +522,7 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
         ik_max_rot_residual_rad=ikres.max_rot_residual, total_mass_kg=robot.total_mass,
         time=t_sim[sl].copy(), qpos=rec_q[sl], hip_demand=rec_hd[sl], hip_actual=rec_ha[sl],
         hip_torque=rec_ht[sl], foot_force=rec_f[sl], zmp=rec_zmp[sl],
-        zmp_ref=zmp_ref[sl], com=rec_com[sl], com_ref=com_ref[sl])
+        zmp_ref=zmp_ref[sl], com=rec_com[sl], com_ref=com_ref[sl],
+        score_start_s=float(params.start_time), interrupted=interrupted,
+        t_contacts=np.array(c_t), contacts=c_list, support_polygon=c_poly,
+        process_time_s=cpu)

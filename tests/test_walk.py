@@ -40,6 +40,43 @@ def test_time_series_shapes(short_walk):
     assert abs(r.foot_force.sum(axis=1)[500:].mean() - 63.902 * 9.81) < 30.0
 
 
+def test_contacts_support_polygon_and_score_window(short_walk):
+    r = short_walk
+    assert r.score_start_s == pytest.approx(1.2)
+    assert not r.interrupted
+    nc = len(r.t_contacts)
+    assert nc == len(r.contacts) == len(r.support_polygon)
+    assert nc == pytest.approx(r.time[-1] / walk.CONTACT_PERIOD, abs=2)
+    assert np.all(np.diff(r.t_contacts) > 0)
+    fz = []
+    for (p, f), poly in zip(r.contacts, r.support_polygon):
+        assert p.shape == f.shape and p.ndim == 2 and p.shape[1] == 3
+        assert poly.ndim == 2 and poly.shape[1] == 3
+        fz.append(f[:, 2].sum())
+        if len(poly) >= 3:      # counter-clockwise hull on the ground
+            x, y = poly[:, 0], poly[:, 1]
+            assert 0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y) > 0
+            assert np.all(poly[:, 2] == 0.0)
+    # world-frame force vectors on the robot carry its weight on average
+    assert abs(np.mean(fz[25:]) - 63.902 * 9.81) < 40.0
+
+
+def test_keyboard_interrupt_returns_partial_result():
+    class Interrupting(walk.ServoHipActuator):
+        def torque(self, side, t, theta, omega, theta_demand, omega_demand, dt):
+            if t >= 1.5:
+                raise KeyboardInterrupt
+            return super().torque(side, t, theta, omega, theta_demand, omega_demand, dt)
+
+    r = walk.run_walk(steps=2, hip_actuator=Interrupting())
+    assert r.interrupted and not r.fell
+    assert r.time[-1] == pytest.approx(1.5, abs=2e-3)
+    n = len(r.time)
+    assert r.qpos.shape[0] == r.hip_torque.shape[0] == n
+    assert np.all(r.t_contacts < r.time[-1] + 1e-9)
+    assert mujoco.get_mjcb_control() is None
+
+
 def test_pluggable_hip_actuator_is_called_and_run_is_pure():
     calls = []
 
@@ -70,7 +107,8 @@ def test_20_step_walk_servo_hips_does_not_fall():
 
 @pytest.mark.slow
 @pytest.mark.xfail(reason="balance not yet robust to a lagging, weak hip "
-                          "(falls in the 2nd step); see the walk report", strict=True)
+                          "(DCM/ZMP stabiliser: falls at 5.92 s, after 4 steps; "
+                          "was 3.84 s); see the walk report", strict=True)
 def test_8_step_walk_degraded_hip_does_not_fall():
     hip = walk.DelayedServoHipActuator(kp=400.0, kd=20.0, tau_max=140.0, delay=0.008)
     r = walk.run_walk(steps=8, hip_actuator=hip)
