@@ -77,6 +77,19 @@ def walk_summary(res, controller: str, hips: str) -> dict:
     return out
 
 
+def _fit(j, n: int, cls):
+    """A JointLog of exactly n samples (an interrupted step may leave one hip
+    a sample ahead of the walk's own record)."""
+    if j is None:
+        return cls.empty(n)
+    out = cls.empty(n)
+    for name in cls.__dataclass_fields__:
+        a = getattr(j, name)
+        m = min(n, a.size)
+        getattr(out, name)[:m] = a[:m]
+    return out
+
+
 def build_runlog(res, hips_obj, summary: dict, meta: dict, window_start: float):
     """RunLog of a walk: hydraulic signals from the hips, joint demand and angle
     as the walk scored them (MuJoCo's hip pitch at each step)."""
@@ -86,7 +99,7 @@ def build_runlog(res, hips_obj, summary: dict, meta: dict, window_start: float):
     joints = {}
     jl = hips_obj.joint_logs() if hasattr(hips_obj, "joint_logs") else {}
     for i, side in enumerate(("left", "right")):
-        j = jl.get(side) or JointLog.empty(n)
+        j = _fit(jl.get(side), n, JointLog)
         j.theta_demand = res.hip_demand[:, i].copy()
         j.theta = res.hip_actual[:, i].copy()
         joints[f"{side}_hip_pitch"] = j
@@ -108,6 +121,9 @@ def run(args) -> int:
     from .params import load_model
     model_path = Path(args.model) if args.model else robot_hip_model_path()
     model = load_model(model_path)
+    from .hydraulic_hip import robot_controller_path
+    cparams_path = Path(args.controller_params) if args.controller_params \
+        else robot_controller_path()
     if args.hips == "hydraulic":
         cparams = load_robot_controller_params(args.controller_params)
         hips = HydraulicHips(args.controller, model=model, seed=args.seed,
@@ -127,30 +143,46 @@ def run(args) -> int:
             print(f"\rwalk [{args.hips}/{args.controller}] {100 * frac:5.1f}%  "
                   f"{el:6.1f} s", end="" if frac < 1.0 else "\n", file=sys.stderr, flush=True)
 
-    interrupted = False
-    try:
-        res = wk.run_walk(steps=args.steps, step_length=args.step_length,
-                          step_time=args.step_time, hip_actuator=hips, seed=args.seed,
-                          progress=progress)
-    except KeyboardInterrupt:
-        raise
-    summary = walk_summary(res, args.controller, args.hips)
     if rec_path is not None:
-        from .recording import record_run
+        from . import recording  # noqa: F401  (import rerun before the run, not after)
+    res = wk.run_walk(steps=args.steps, step_length=args.step_length,
+                      step_time=args.step_time, hip_actuator=hips, seed=args.seed,
+                      progress=progress)    # Ctrl-C: returns the partial walk
+    interrupted = bool(getattr(res, "interrupted", False))
+    summary = walk_summary(res, args.controller, args.hips)
+    summary["interrupted"] = interrupted
+    if rec_path is not None:
         from . import __version__
+        from .errors import defer_sigint
+        from .recording import record_run
         meta = {"command_line": " ".join(getattr(args, "argv", [])) or "hydrobiped walk",
                 "controller": summary["controller"], "seed": args.seed,
                 "package_version": __version__,
                 "model_file": str(model_path), "model_text": model.source,
+                "controller_params_file": str(cparams_path),
+                "controller_params_text": _read_text(cparams_path),
                 "interrupted": interrupted}
         runlog = build_runlog(res, hips, summary, meta, _score_start(res))
-        info = record_run(runlog, rec_path)
+        with defer_sigint():
+            info = record_run(runlog, rec_path)
         summary["recording"] = {"path": str(rec_path), "bytes": int(info.get("bytes", 0))}
     if args.json:
         print(json.dumps(summary, indent=2, default=_json_default))
     else:
         _print_table(summary)
+    if interrupted:
+        print(f"hydrobiped: interrupted at t = {summary['sim_time_s']:.3f} s"
+              + ("; the recording holds what ran" if rec_path is not None else ""),
+              file=sys.stderr)
+        return 130
     return 0
+
+
+def _read_text(path) -> str:
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except OSError:
+        return ""
 
 
 def _score_start(res) -> float:

@@ -647,6 +647,15 @@ def record_run(log: RunLog, path, *, pose_rate_hz: float = 50.0) -> dict:
                 sel = _downsample(tf, pose_rate_hz)
                 qpos = robot.get("qpos")
                 qsel = np.asarray(qpos)[sel] if qpos is not None and len(qpos) == len(tf) else None
+                tc = robot.get("t_contacts")
+                if tc is not None:
+                    # contacts / support polygon sampled on their own time base
+                    tc = np.asarray(tc, dtype=np.float64)
+                    sc = _downsample(tc, pose_rate_hz)
+                    w.robot_frames(tc[sc], contacts=_pick(robot.get("contacts"), sc, len(tc)),
+                                   support=_pick(robot.get("support_polygon"), sc, len(tc)))
+                    robot = {k: v for k, v in robot.items()
+                             if k not in ("contacts", "support_polygon")}
                 w.robot_frames(tf[sel], qpos=qsel,
                                contacts=_pick(robot.get("contacts"), sel, len(tf)),
                                zmp=_pick(None if robot.get("zmp") is None
