@@ -62,6 +62,7 @@ def test_diagnose_record_round_trip(tmp_path, capsys):
     data = tmp_path / "d.csv"
     assert main(["make-data", "--scenario", "bench-open-loop", "--effect", "motor_lag=0.02",
                  "--duration", "4", "--out", str(data)]) == 0
+    capsys.readouterr()
     rec = tmp_path / "diag.rrd"
     assert main(["diagnose", str(data), "--record", str(rec), "--quiet", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
