@@ -127,6 +127,10 @@ class ValveLaw:
     meter_out_dp: float = cq(1.0, "mpa", 0, doc="meter-out drop at the demanded flow")
     meter_out_min_opening: float = cq(0.01, "", 0, 1, doc="u_min")
     direction_band: float = cq(0.5, "mm_per_s", 0, doc="hysteresis of the meter-in side choice")
+    force_side: float = cq(0.0, "", 0, 1,
+                           doc="1: the pressurised side follows the force reference, not "
+                               "the velocity sign (robot; needs servo_kp/servo_kd)")
+    force_band: float = cq(0.0, "n", 0, doc="hysteresis of the force-side choice")
 
 
 @dataclass(frozen=True)
@@ -248,7 +252,7 @@ KIND_FLOW, KIND_PROPOSED, KIND_IMPROVED = 0, 1, 2
 (C_KIND, C_AC, C_AR, C_DISP_RPM, C_NLIM, C_RHO, C_CDAV, C_LX, C_KAR2, C_KAC2, C_VC0, C_VR0,
  C_STROKE, C_INERTIA, C_MGL, C_BJ, C_KP, C_KI, C_KF, C_TAU_HP, C_USE_LOAD, C_SKP, C_SKD,
  C_USE_SERVO, C_TAU_W, C_CFF, C_U_IN, C_IN_SCALE, C_U_MIN, C_OUT_SCALE, C_VBAND, C_CGAIN,
- C_LIFT_ON, C_LIFT_OFF, C_PRED_H, C_LEAK_GAIN, C_LEAK_MEAS, NCP) = range(38)
+ C_LIFT_ON, C_LIFT_OFF, C_PRED_H, C_LEAK_GAIN, C_LEAK_MEAS, C_FSIDE, C_FBAND, NCP) = range(40)
 (S_IE, S_F_LP, S_F_INIT, S_DIR, S_V, S_TH_PREV, S_W_EST, S_F_REF_PREV, S_U_IN_NOW, S_MODE,
  S_Y, S_YD, NCS) = range(13)
 # kernel output: n_cmd, valve_1a, valve_1b, mode, y_pred, p_demand
@@ -323,11 +327,23 @@ def control_step(CP, CS, g, PP, pa, pb, pc, pr, th, th_d, om_d, al_d, dt, out):
                 kx = CP[C_KAC2] / (CP[C_VC0] + ac * x_now)
             v += cff * (f_ref - frp) / dt / kx
         CS[S_F_REF_PREV] = f_ref
-    vband = CP[C_VBAND]
-    if v > vband:
-        CS[S_DIR] = 1.0
-    elif v < -vband:
-        CS[S_DIR] = -1.0
+    fside = CP[C_FSIDE] > 0.5 and CP[C_USE_SERVO] > 0.5
+    if fside:
+        # force-side law: the side that must hold the force reference is the
+        # pressurised (meter-in) side; the pump then moves oil in or out of it
+        # without switching the PFCV, which only switches when the force
+        # reference changes sign (the loaded side really changes)
+        fband = CP[C_FBAND]
+        if f_ref > fband:
+            CS[S_DIR] = 1.0
+        elif f_ref < -fband:
+            CS[S_DIR] = -1.0
+    else:
+        vband = CP[C_VBAND]
+        if v > vband:
+            CS[S_DIR] = 1.0
+        elif v < -vband:
+            CS[S_DIR] = -1.0
     CS[S_V] = v
     direction = CS[S_DIR]
     # ---- valve law: meter-in opened with the flow, meter-out throttled
@@ -341,18 +357,28 @@ def control_step(CP, CS, g, PP, pa, pb, pc, pr, th, th_d, om_d, al_d, dt, out):
             q_in, q_out = -ar * v, -ac * v
         else:
             q_in, q_out = 0.0, 0.0
+    if fside:
+        # flow in or out of the pressurised chamber sets the piston velocity
+        a_p = ac if direction > 0.0 else ar
+        q_in = a_p * abs(v)
     u_in = CP[C_U_IN] + q_in * CP[C_IN_SCALE]
     u_in = 1.0 if u_in > 1.0 else u_in
     CS[S_U_IN_NOW] = u_in
     u_out = CP[C_U_MIN] + q_out * CP[C_OUT_SCALE]
     u_out = u_in if u_out > u_in else u_out
-    if direction > 0.0:
+    if fside:
+        ua, ub = u_in, u_in         # no meter-out throttling: no overrun to restrain
+    elif direction > 0.0:
         ua, ub = u_out, u_in
     else:
         ua, ub = u_in, u_out
     out[1], out[2], out[4], out[5] = ua, ub, y, math.nan
+    if fside:
+        n_flow = _rpm(CP, -a_p * v)
+    else:
+        n_flow = _flow_command(CP, v)
     if kind == KIND_FLOW:
-        out[0], out[3] = _flow_command(CP, v), MODE_FLOW
+        out[0], out[3] = n_flow, MODE_FLOW
         return
     # ---- mode selection (Fig. 5): pressure mode while the discharge port is open
     lx = CP[C_LX]
@@ -366,7 +392,7 @@ def control_step(CP, CS, g, PP, pa, pb, pc, pr, th, th_d, om_d, al_d, dt, out):
     elif lift < CP[C_LIFT_OFF]:
         CS[S_MODE] = MODE_FLOW
     if CS[S_MODE] == MODE_FLOW:
-        out[0], out[3] = _flow_command(CP, v), MODE_FLOW
+        out[0], out[3] = n_flow, MODE_FLOW
         return
     # ---- pressure mode, eq. 10-11
     a_in = ac if direction > 0.0 else ar
@@ -421,6 +447,8 @@ def controller_arrays(kind: int, model: Model, params: ControllerParams):
     CP[C_PRED_H] = pm.predictor_substep
     CP[C_LEAK_GAIN] = im.leak_gain
     CP[C_LEAK_MEAS] = 1.0 if im.leak_at_measured > 0.5 else 0.0
+    CP[C_FSIDE] = 1.0 if vl.force_side > 0.5 else 0.0
+    CP[C_FBAND] = vl.force_band
     return CP, P, g
 
 
