@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import importlib
 import json
-import math
 import sys
 
 from .dataset import read_dataset
@@ -12,6 +11,7 @@ from .diagnose import DELTA_BIC, diagnose, format_report
 from .effects import EFFECT_NAMES
 from .errors import UserError, atomic_output
 from .params import dump_model, load_model
+from .runlog import json_clean
 
 HELP = "find what the model gets wrong on measured data"
 
@@ -35,16 +35,6 @@ def add_arguments(p):
     p.add_argument("--effects", metavar="LIST",
                    help="comma-separated candidates to try (default: every observable one)")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
-
-
-def _clean(o):
-    if isinstance(o, float):
-        return o if math.isfinite(o) else None
-    if isinstance(o, dict):
-        return {k: _clean(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_clean(v) for v in o]
-    return o
 
 
 def _recorder():
@@ -92,7 +82,7 @@ def run(args) -> int:
         # nominal and extended signals (API proposed to the recording module)
         record(args.record, ds, d, model)
     if args.json:
-        print(json.dumps(_clean(d.as_json()), indent=2))
+        print(json.dumps(json_clean(d.as_json()), indent=2))
     else:
         print(format_report(d))
         if args.write_model:

@@ -6,6 +6,8 @@ import json
 import math
 import sys
 
+from .runlog import json_clean
+
 HELP = "summarise a Rerun .rrd recording"
 
 
@@ -19,17 +21,6 @@ def add_arguments(p) -> None:
                         "left by a killed run): summary of the whole chunks it holds")
 
 
-def _clean(o):
-    """NaN / inf -> None so the JSON output is strict."""
-    if isinstance(o, float):
-        return o if math.isfinite(o) else None
-    if isinstance(o, dict):
-        return {k: _clean(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_clean(v) for v in o]
-    return o
-
-
 def _f(x, fmt="{:.3f}") -> str:
     return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else fmt.format(x)
 
@@ -39,7 +30,7 @@ def run(args) -> int:
     from .review import summarize_recording
     s = summarize_recording(args.file, allow_incomplete=args.partial)
     if args.json:
-        print(json.dumps(_clean(s), indent=2))
+        print(json.dumps(json_clean(s), indent=2))
         return 0
     w = s["window_s"]
     print(f"{args.file}: {s['kind']} run, {s['duration_s']:.3f} s, {s['samples']} samples, "

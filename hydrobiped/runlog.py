@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["JointLog", "RunLog", "MODE_FLOW", "MODE_PRESSURE", "error_stats"]
+__all__ = ["JointLog", "RunLog", "MODE_FLOW", "MODE_PRESSURE", "error_stats", "json_clean"]
 
 MODE_FLOW = 0
 MODE_PRESSURE = 1
@@ -75,3 +75,14 @@ def error_stats(t: np.ndarray, err_rad: np.ndarray, window: tuple[float, float])
     if e.size == 0:
         return float("nan"), float("nan")
     return float(np.max(np.abs(e))), float(np.sqrt(np.mean(e * e)))
+
+
+def json_clean(o):
+    """NaN / inf -> None (recursively), so a summary prints as strict JSON."""
+    if isinstance(o, float):
+        return o if np.isfinite(o) else None
+    if isinstance(o, dict):
+        return {k: json_clean(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [json_clean(v) for v in o]
+    return o
