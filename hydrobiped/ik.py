@@ -73,6 +73,11 @@ class WholeBodyIK:
         self.knees = [robot.pin_q_index(f"{s}_knee") for s in rb.SIDES]
         self.cols = np.array(list(range(6)) + [
             robot.pin_v_index(rb.leg_joint(s, j)) for s in rb.SIDES for j in ACTIVE_LEG])
+        # work arrays of the solver loop
+        self._v = np.zeros(self.model.nv)
+        # rows of [J_left; J_right; J_pelvis; J_com] (6 + 6 + 6 + 3) in the
+        # order of the task vector
+        self._rows = np.r_[0:12, 15:18, 14, 18:20]
 
     def _errors(self, q, tg: PoseTargets, with_jac: bool):
         m, d = self.model, self.data
@@ -116,24 +121,65 @@ class WholeBodyIK:
         q = q0.copy()
         for name, val in tg.fixed.items():
             q[self.fixed_idx[name]] = val
-        v = np.zeros(self.model.nv)
+        return self._solve(q, tg.foot_pos["left"], tg.foot_rot["left"],
+                           tg.foot_pos["right"], tg.foot_rot["right"],
+                           tg.pelvis_rot, float(tg.pelvis_z), tg.com_xy)
+
+    def _solve(self, q, pl, Rl, pr, Rr, Rp, pz, cxy):
+        """The Newton / LM loop of :meth:`solve` (the arithmetic of
+        :meth:`_errors` and the update, with less Python overhead).  ``q``
+        has the fixed joints set; targets: left / right sole position and
+        rotation, pelvis rotation and height, CoM xy."""
+        m, d = self.model, self.data
+        fl, fr, root = self.sole["left"], self.sole["right"], self.root
+        cols, (k0, k1), rows = self.cols, self.knees, self._rows
+        oMf, oMi = d.oMf, d.oMi
+        v = self._v
+        tol, max_iter, damping = self.tol, self.max_iter, self.damping
+        log3, lwa = pin.log3, pin.LOCAL_WORLD_ALIGNED
+        cJJ, ufp = pin.computeJointJacobians, pin.updateFramePlacement
+        gfj, gjj, jcom = pin.getFrameJacobian, pin.getJointJacobian, pin.jacobianCenterOfMass
+        integrate, cat, solve = pin.integrate, np.concatenate, np.linalg.solve
+        comf, POSITION = pin.centerOfMass, pin.KinematicLevel.POSITION
+        # position targets in the order of _errors' position rows
+        tpos = cat((pl, pr, (pz,), cxy))
         it = 0
         while True:
-            e, J, com = self._errors(q, tg, with_jac=True)
-            pos, rot = self._residuals(e)
-            if max(pos, rot) < self.tol or it >= self.max_iter:
+            cJJ(m, d, q)
+            ufp(m, d, fl)
+            ufp(m, d, fr)
+            com = comf(m, d, POSITION, False).copy()   # from cJJ's placements
+            Ml, Mr, Mp = oMf[fl], oMf[fr], oMi[root]
+            epos = tpos - cat((Ml.translation, Mr.translation, Mp.translation[2:], com[:2]))
+            wl = log3(Rl @ Ml.rotation.T)
+            wr = log3(Rr @ Mr.rotation.T)
+            wp = log3(Rp @ Mp.rotation.T)
+            pos = float(np.abs(epos).max())
+            w = cat((wl, wr, wp)).reshape(3, 3)
+            rot = float(np.sqrt((w ** 2).sum(axis=1).max()))
+            if max(pos, rot) < tol or it >= max_iter:
                 return q, pos, rot, it, com
-            Jc = J[:, self.cols]
-            lam = self.damping + 1e-2 * float(e @ e)   # Levenberg-Marquardt style
-            dq = Jc.T @ np.linalg.solve(Jc @ Jc.T + lam * self.eye, e)
+            # rows in the order of _errors: left (pos, rot), right, pelvis
+            # rot, pelvis z, CoM xy
+            e = cat((epos[0:3], wl, epos[3:6], wr, wp, epos[6:9]))
+            # J[:, cols] of _errors (same memory layout, so that the matrix
+            # products below round exactly as there)
+            Jc = cat((gfj(m, d, fl, lwa), gfj(m, d, fr, lwa), gjj(m, d, root, lwa),
+                      jcom(m, d, False)))[rows][:, cols]
+            lam = damping + 1e-2 * float(e @ e)   # Levenberg-Marquardt style
+            A = Jc @ Jc.T
+            A.flat[::19] += lam                   # + lam * I
+            dq = Jc.T @ solve(A, e)
             nrm = np.abs(dq).max()
             if nrm > 0.2:
                 dq *= 0.2 / nrm
-            v[:] = 0.0
-            v[self.cols] = dq
-            q = pin.integrate(self.model, q, v)
+            v[cols] = dq
+            q = integrate(m, q, v)
             # stay on the knee-forward branch (the straight knee is singular)
-            q[self.knees] = np.maximum(q[self.knees], 1e-3)
+            if q[k0] < 1e-3:
+                q[k0] = 1e-3
+            if q[k1] < 1e-3:
+                q[k1] = 1e-3
             it += 1
 
     def solve_plan(self, plan: GaitPlan, q0: np.ndarray | None = None,
@@ -148,14 +194,25 @@ class WholeBodyIK:
         rres = np.zeros(n)
         its = np.zeros(n, dtype=int)
         q = standing_guess(self.robot, plan.pelvis_z[0]) if q0 is None else q0.copy()
+        # the targets of plan_targets(plan, k), as arrays
+        fixed_names = [f"{s}_toe" for s in rb.SIDES] + list(plan.waist)
+        fidx = [self.fixed_idx[nm] for nm in fixed_names]
+        fval = np.stack([plan.toe_angle[s] for s in rb.SIDES]
+                        + [plan.waist[nm] for nm in plan.waist], axis=1)
+        pl, pr = plan.foot_pos["left"], plan.foot_pos["right"]
+        Rl, Rr = plan.foot_rot["left"], plan.foot_rot["right"]
+        Rp, pz, cxy = plan.pelvis_rot, plan.pelvis_z.astype(float), plan.com
+        model, integrate, difference = self.model, pin.integrate, pin.difference
         for k in range(n):
-            tg = plan_targets(plan, k)
             if q_init is not None:
-                q = q_init[k]
+                q = q_init[k].copy()
             elif k >= 2:   # first-order prediction from the last two solutions
-                q = pin.integrate(self.model, Q[k - 1],
-                                  pin.difference(self.model, Q[k - 2], Q[k - 1]))
-            q, pres[k], rres[k], its[k], com[k] = self.solve(q, tg)
+                q = integrate(model, Q[k - 1], difference(model, Q[k - 2], Q[k - 1]))
+            else:
+                q = q.copy()
+            q[fidx] = fval[k]
+            q, pres[k], rres[k], its[k], com[k] = self._solve(
+                q, pl[k], Rl[k], pr[k], Rr[k], Rp[k], float(pz[k]), cxy[k])
             Q[k] = q
         return IKResult(t=plan.t.copy(), q=Q, qpos=rb.qpos_pin_to_mj(Q), com=com,
                         pos_residual=pres, rot_residual=rres, iterations=its)

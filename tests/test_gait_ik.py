@@ -94,3 +94,52 @@ def test_ik_residuals_20_steps():
     assert res.max_rot_residual < 1e-2
     # the CoM plan keeps its place relative to the feet over the whole walk
     assert abs(plan.com[-1, 0] - (p.steps - 1) * p.step_length) < 0.005
+
+
+def _reference_solve(solver, q0, tg):
+    """The original (slow, readable) DLS loop built on WholeBodyIK._errors."""
+    q = q0.copy()
+    for name, val in tg.fixed.items():
+        q[solver.fixed_idx[name]] = val
+    v = np.zeros(solver.model.nv)
+    it = 0
+    while True:
+        e, J, com = solver._errors(q, tg, with_jac=True)
+        pos, rot = solver._residuals(e)
+        if max(pos, rot) < solver.tol or it >= solver.max_iter:
+            return q, pos, rot, it, com
+        Jc = J[:, solver.cols]
+        lam = solver.damping + 1e-2 * float(e @ e)
+        dq = Jc.T @ np.linalg.solve(Jc @ Jc.T + lam * solver.eye, e)
+        nrm = np.abs(dq).max()
+        if nrm > 0.2:
+            dq *= 0.2 / nrm
+        v[:] = 0.0
+        v[solver.cols] = dq
+        q = pin.integrate(solver.model, q, v)
+        q[solver.knees] = np.maximum(q[solver.knees], 1e-3)
+        it += 1
+
+
+def test_fast_solver_equals_reference_loop(solved):
+    """WholeBodyIK.solve (the optimised loop) reproduces the _errors-based
+    loop bit for bit, converging and non-converging (max_iter) samples alike:
+    solve_gait's passes amplify rounding differences, so anything less would
+    change the walk."""
+    r, p, plan, res, info = solved
+    solver = ik.WholeBodyIK(r)
+    n_capped = 0
+    for k in range(0, len(plan.t), 23):
+        tg = ik.plan_targets(plan, k)
+        for q0 in (ik.standing_guess(r, plan.pelvis_z[k]), res.q[max(k - 5, 0)]):
+            a = _reference_solve(solver, q0, tg)
+            b = solver.solve(q0, tg)
+            assert np.array_equal(a[0], b[0]) and np.array_equal(a[4], b[4])
+            assert a[1:4] == b[1:4]
+        # an unreachable pelvis height: max_iter without convergence
+        tg.pelvis_z += 0.05
+        q0 = res.q[k]
+        a, b = _reference_solve(solver, q0, tg), solver.solve(q0, tg)
+        n_capped += a[3] == solver.max_iter
+        assert np.array_equal(a[0], b[0]) and a[1:4] == b[1:4]
+    assert n_capped > 0
