@@ -69,17 +69,33 @@ def test_two_runs_identical(ctl):
 
 
 def test_short_hydraulic_walk_tracking(hyd_walk):
-    """Measured (proposed, 4 steps, models/controller_robot.toml, walk.py /
-    gait.py of commit b13da3d): no fall, hip max error 1.43 / 1.60 deg (L/R),
-    RMS 0.21 / 0.23 deg; the paper's walking target is 1.6 deg.  Fixed
-    threshold 1.65 deg (the walk's balance is being reworked: re-measure
-    when it lands)."""
+    """Measured (proposed, 4 steps, seed 0, models/controller_robot.toml tuned
+    on 20-step walks: servo_kp 4000, servo_kd 80, force_gain 2 mm/s/N,
+    rate_lowpass 0): no fall, hip max error 0.97 / 0.87 deg (L/R), RMS
+    0.16 / 0.15 deg; the paper's walking target is 1.6 deg.  Thresholds:
+    measured + ~0.08 deg (max), 0.2 deg (RMS)."""
     _, r = hyd_walk
     assert not r.fell
     assert r.steps_completed == STEPS
     for s in ("left", "right"):
-        assert r.hip_pitch_max_err_deg[s] < 1.65
-        assert r.hip_pitch_rms_err_deg[s] < 0.3
+        assert r.hip_pitch_max_err_deg[s] < 1.05
+        assert r.hip_pitch_rms_err_deg[s] < 0.2
+
+
+@pytest.mark.slow
+def test_20_step_hydraulic_walk_proposed():
+    """Proposed controller, 20 steps, seed 0, models/controller_robot.toml:
+    measured no fall, hip max error 0.95 / 0.94 deg (L/R), RMS 0.19 / 0.19 deg:
+    the paper's 1.6 deg walking target is met (also on seeds 1-4: worst
+    1.47 deg, seed 1).  Falls are chaotic in the gains and the seed, so this
+    checks one deterministic walk; thresholds: measured + ~0.1 deg."""
+    hips = HydraulicHips("proposed", seed=0, n_steps=20 * 960 + 4000)
+    r = walk.run_walk(steps=20, hip_actuator=hips, seed=0)
+    assert not r.fell, f"fell at {r.fall_time_s} s"
+    assert r.steps_completed == 20
+    for s in ("left", "right"):
+        assert r.hip_pitch_max_err_deg[s] < 1.05
+        assert r.hip_pitch_rms_err_deg[s] < 0.25
 
 
 # -- the compiled controller kernel against the former pure-Python controllers -----
