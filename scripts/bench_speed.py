@@ -22,6 +22,7 @@ import numpy as np
 
 from hydrobiped.bench import simulate, valves_closed_inputs
 from hydrobiped.circuit import Circuit
+from hydrobiped.experiments import CASES, run_case
 from hydrobiped.params import load_model
 
 PENDULUM = """<mujoco><option timestep="0.001"/><worldbody>
@@ -66,6 +67,10 @@ def main():
         for _ in range(n_steps):
             mujoco.mj_step(mm, md)
 
+    run_case("walking", "proposed", model=model)          # compile
+    closed = {name: median_time(lambda name=name: run_case("sine-0.25", name, model=model),
+                                a.repeats)
+              for name in ("baseline", "proposed", "improved")}
     sim_wall = median_time(lambda: simulate(model, t, u), a.repeats)
     step_wall = median_time(stepped, a.repeats)
     mj_wall = median_time(mj, a.repeats)
@@ -76,6 +81,10 @@ def main():
     print(f"  bench open-loop (compiled loop): {12.0 / sim_wall:8.1f} x real time")
     print(f"  plant step from Python:          {step_wall / n_steps * 1e6:8.2f} us/step "
           f"= {n_steps * 1e-3 / step_wall:6.1f} x real time")
+    dur = CASES["sine-0.25"].duration
+    for name, w in closed.items():
+        print(f"  closed loop sine-0.25, {name:<9} {dur / w:8.1f} x real time "
+              f"({w / (dur * 1e3) * 1e6:.1f} us per 1 ms step incl. controller and logging)")
     print(f"  baseline mj_step (pendulum):     {mj_wall / n_steps * 1e6:8.2f} us/step")
     print(f"  ratio plant step / mj_step:      {step_wall / mj_wall:8.1f}")
 
