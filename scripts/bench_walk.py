@@ -55,7 +55,7 @@ def main():
             t0 = time.perf_counter()
             res = walk.run_walk(steps=a.steps, hip_actuator=hip)
             wall = time.perf_counter() - t0
-            loop = res.wall_time_s
+            loop = res.wall_time_s - res.plan_time_s     # wall_time_s includes planning
             rows[kind].append({"wall": wall, "loop_per_step": loop / res.time.size,
                                "plan": res.plan_time_s, "sim": res.sim_time_s,
                                "fell": res.fell})
