@@ -64,7 +64,7 @@ from numba import njit
 from .circuit import (pack, K_AC, K_AR, K_CDAV, K_DISP, K_NLIM, K_RHO, K_LX, K_BULK,
                       K_VC0, K_VR0, K_STROKE)
 from .linkage import geometry_array, kinematics
-from .params import UNIT, Model, ModelFileError, models_dir
+from .params import UNIT, Model, ModelFileError, models_dir, q, section_from
 from .runlog import MODE_FLOW, MODE_PRESSURE
 from .poppet import PoppetPredictor, port_flows, predict
 
@@ -91,10 +91,8 @@ _UNIT.update({
 
 def cq(default: float, unit: str, lo: float = -math.inf, hi: float = math.inf,
        doc: str = "", lo_open: bool = False):
-    """A controller parameter field (params.q with the controller's units)."""
-    return field(default=default * _UNIT[unit],
-                 metadata={"unit": unit, "lo": lo, "hi": hi, "doc": doc,
-                           "lo_open": lo_open})
+    """A controller parameter field (:func:`params.q` with the controller's units)."""
+    return q(default, unit, lo, hi, doc, lo_open, units=_UNIT)
 
 
 @dataclass(frozen=True)
@@ -176,10 +174,6 @@ def default_controller_path() -> Path:
     return models_dir() / "controller.toml"
 
 
-def _key(f) -> str:
-    return f"{f.name}_{f.metadata['unit']}" if f.metadata["unit"] else f.name
-
-
 def load_controller_params(path: str | Path | None = None) -> ControllerParams:
     """Read ``models/controller.toml`` (or ``path``); missing keys keep defaults."""
     p = Path(path) if path is not None else default_controller_path()
@@ -197,22 +191,8 @@ def load_controller_params(path: str | Path | None = None) -> ControllerParams:
         if sec not in CONTROLLER_SECTIONS or not isinstance(table, dict):
             raise ModelFileError(f"{where}: [{sec}]: unknown section "
                                  f"(known: {', '.join(CONTROLLER_SECTIONS)})")
-        cls = CONTROLLER_SECTIONS[sec]
-        fields = {_key(f): f for f in dataclasses.fields(cls)}
-        kw = {}
-        for k, v in table.items():
-            if k not in fields:
-                raise ModelFileError(f"{where}: [{sec}].{k}: unknown key "
-                                     f"(known: {', '.join(sorted(fields))})")
-            f = fields[k]
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ModelFileError(f"{where}: [{sec}].{k}: expected a finite number, got {v!r}")
-            lo, hi = f.metadata["lo"], f.metadata["hi"]
-            if v < lo or v > hi or (f.metadata["lo_open"] and v <= lo):
-                raise ModelFileError(f"{where}: [{sec}].{k}: {v:g} out of range "
-                                     f"[{lo:g}, {hi:g}]")
-            kw[f.name] = float(v) * _UNIT[f.metadata["unit"]]
-        out = dataclasses.replace(out, **{sec: dataclasses.replace(getattr(out, sec), **kw)})
+        out = dataclasses.replace(out, **{sec: section_from(
+            f"{where}: [{sec}]", CONTROLLER_SECTIONS[sec], table, getattr(out, sec))})
     return out
 
 

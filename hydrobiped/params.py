@@ -66,10 +66,12 @@ UNIT = {
 
 
 def q(default: float, unit: str, lo: float = -math.inf, hi: float = math.inf,
-      doc: str = "", lo_open: bool = False):
-    """A physical quantity field: ``default`` is given in the file unit."""
-    return field(default=default * UNIT[unit],
-                 metadata={"unit": unit, "lo": lo, "hi": hi, "doc": doc,
+      doc: str = "", lo_open: bool = False, units: dict | None = None):
+    """A physical quantity field: ``default`` is given in the file unit;
+    ``units`` maps unit names to SI factors (default :data:`UNIT`)."""
+    scale = (units or UNIT)[unit]
+    return field(default=default * scale,
+                 metadata={"unit": unit, "scale": scale, "lo": lo, "hi": hi, "doc": doc,
                            "lo_open": lo_open})
 
 
@@ -314,7 +316,8 @@ def default_model_path() -> Path:
     return models_dir() / "reference_bench.toml"
 
 
-def _field_key(f: dataclasses.Field) -> str:
+def field_key(f: dataclasses.Field) -> str:
+    """The file key of a field: its name with the unit suffix."""
     unit = f.metadata["unit"]
     return f"{f.name}_{unit}" if unit else f.name
 
@@ -329,13 +332,15 @@ def _check(where: str, f: dataclasses.Field, value: Any) -> float:
     if v < lo or v > hi or (f.metadata["lo_open"] and v <= lo):
         bound = f"> {lo:g}" if f.metadata["lo_open"] else f">= {lo:g}"
         raise ModelFileError(f"{where}: {v:g} out of range (must be {bound} and <= {hi:g})")
-    return v * UNIT[f.metadata["unit"]]
+    return v * f.metadata["scale"]
 
 
-def _section_from(where: str, cls: type, table: Any, base: Any) -> Any:
+def section_from(where: str, cls: type, table: Any, base: Any) -> Any:
+    """Replace the fields of ``base`` (a section dataclass) named in ``table``
+    (file keys with unit suffixes), checked and converted to SI."""
     if not isinstance(table, dict):
         raise ModelFileError(f"{where}: expected a table")
-    fields = {_field_key(f): f for f in dataclasses.fields(cls)}
+    fields = {field_key(f): f for f in dataclasses.fields(cls)}
     kwargs = {}
     for key, value in table.items():
         if key not in fields:
@@ -361,7 +366,7 @@ def model_from_dict(data: dict, where: str = "<model>", base: Model | None = Non
         if sec not in SECTIONS:
             raise ModelFileError(f"{where}: [{sec}]: unknown section "
                                  f"(known: {', '.join(SECTIONS)})")
-        top[sec] = _section_from(f"{where}: [{sec}]", SECTIONS[sec], table,
+        top[sec] = section_from(f"{where}: [{sec}]", SECTIONS[sec], table,
                                  getattr(model, sec))
     model = dataclasses.replace(model, **top)
     _check_consistency(where, model)
@@ -417,7 +422,7 @@ def dump_model(model: Model, header: str = "") -> str:
         lines.append(f"[{sec}]")
         obj = getattr(model, sec)
         for f in dataclasses.fields(cls):
-            val = float(f"{getattr(obj, f.name) / UNIT[f.metadata['unit']]:.15g}")
+            val = float(f"{getattr(obj, f.name) / f.metadata['scale']:.15g}")
             doc = f.metadata["doc"]
-            lines.append(f"{_field_key(f)} = {val!r}" + (f"  # {doc}" if doc else ""))
+            lines.append(f"{field_key(f)} = {val!r}" + (f"  # {doc}" if doc else ""))
     return "\n".join(lines) + "\n"
