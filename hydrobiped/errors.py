@@ -15,29 +15,10 @@ class UserError(Exception):
 
 
 @contextlib.contextmanager
-def atomic_output(path: str | os.PathLike, mode: str = "w"):
-    """Open a temporary file next to ``path``; rename it onto ``path`` only
-    when the block finishes without an exception (no half-written outputs)."""
-    target = Path(path)
-    directory = target.parent if str(target.parent) else Path(".")
-    if not directory.is_dir():
-        raise UserError(f"{target}: output directory {directory} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
-    try:
-        with os.fdopen(fd, mode, **({} if "b" in mode else {"encoding": "utf-8",
-                                                            "newline": ""})) as fh:
-            yield fh
-        os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-
-
-@contextlib.contextmanager
 def atomic_path(path: str | os.PathLike):
-    """Like :func:`atomic_output` for writers that want a file name (yields the
-    temporary path; renamed onto ``path`` on success)."""
+    """Yield a temporary file name next to ``path``; rename it onto ``path``
+    only when the block finishes without an exception (no half-written
+    outputs), remove it otherwise."""
     target = Path(path)
     directory = target.parent if str(target.parent) else Path(".")
     if not directory.is_dir():
@@ -51,6 +32,15 @@ def atomic_path(path: str | os.PathLike):
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
+
+
+@contextlib.contextmanager
+def atomic_output(path: str | os.PathLike, mode: str = "w"):
+    """:func:`atomic_path` with the temporary file opened (text: UTF-8)."""
+    with atomic_path(path) as tmp:
+        with open(tmp, mode, **({} if "b" in mode else {"encoding": "utf-8",
+                                                        "newline": ""})) as fh:
+            yield fh
 
 
 @contextlib.contextmanager
