@@ -206,10 +206,12 @@ class WalkResult:
 
 
 def _quat_to_rpy(q):
-    """wxyz -> roll, pitch, yaw (rad), ZYX convention."""
-    w, x, y, z = q
+    """wxyz -> roll, pitch, yaw (rad), ZYX convention.  Called every physics
+    step: Python-float arithmetic (the same IEEE operations as numpy scalars,
+    so the same numbers) and numpy's own arctan2 / arcsin."""
+    w, x, y, z = float(q[0]), float(q[1]), float(q[2]), float(q[3])
     roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
+    pitch = np.arcsin(min(max(2 * (w * y - z * x), -1.0), 1.0))
     yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
     return roll, pitch, yaw
 
