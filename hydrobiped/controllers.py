@@ -147,6 +147,9 @@ class Improved:
     leak_at_measured: float = cq(0.0, "", 0, 1,
                                  doc="1: the leak is predicted at the measured discharge-port "
                                      "pressure (the flow leaving now), 0: at P_d (bench)")
+    load_compression_ff: float = cq(0.0, "", 0, 2,
+                                    doc="gain of the feed-forward of the oil-compression flow "
+                                        "of the demanded load force (bench load model); 0 = off")
 
 
 CONTROLLER_SECTIONS = {"feedback": Feedback, "valves": ValveLaw,
@@ -232,7 +235,7 @@ KIND_FLOW, KIND_PROPOSED, KIND_IMPROVED = 0, 1, 2
 (C_KIND, C_AC, C_AR, C_DISP_RPM, C_NLIM, C_RHO, C_CDAV, C_LX, C_KAR2, C_KAC2, C_VC0, C_VR0,
  C_STROKE, C_INERTIA, C_MGL, C_BJ, C_KP, C_KI, C_KF, C_TAU_HP, C_USE_LOAD, C_SKP, C_SKD,
  C_USE_SERVO, C_TAU_W, C_CFF, C_U_IN, C_IN_SCALE, C_U_MIN, C_OUT_SCALE, C_VBAND, C_CGAIN,
- C_LIFT_ON, C_LIFT_OFF, C_PRED_H, C_LEAK_GAIN, C_LEAK_MEAS, C_FSIDE, C_FBAND, NCP) = range(40)
+ C_LIFT_ON, C_LIFT_OFF, C_PRED_H, C_LEAK_GAIN, C_LEAK_MEAS, C_FSIDE, C_FBAND, C_LCFF, NCP) = range(41)
 (S_IE, S_F_LP, S_F_INIT, S_DIR, S_V, S_TH_PREV, S_W_EST, S_F_REF_PREV, S_U_IN_NOW, S_MODE,
  S_Y, S_YD, NCS) = range(13)
 # kernel output: n_cmd, valve_1a, valve_1b, mode, y_pred, p_demand
@@ -297,6 +300,11 @@ def control_step(CP, CS, g, PP, pa, pb, pc, pr, th, th_d, om_d, al_d, dt, out):
         f -= CS[S_F_LP]
     v = dxdth * wc - CP[C_KF] * f
     cff = CP[C_CFF]
+    if kind == KIND_IMPROVED and CP[C_LCFF] > 0.0 and CP[C_USE_LOAD] > 0.5:
+        # improved (bench): compression flow of the demanded load force's
+        # change, by the same law as the robot's compression feed-forward
+        cff = CP[C_LCFF]
+        f_ref = (CP[C_INERTIA] * al_d + CP[C_MGL] * math.sin(th_d) + CP[C_BJ] * om_d) / dxdth
     if cff > 0.0:
         # compression flow of the reference's change: dF/dt = (K A^2 / V) * dv
         frp = CS[S_F_REF_PREV]
@@ -429,6 +437,7 @@ def controller_arrays(kind: int, model: Model, params: ControllerParams):
     CP[C_LEAK_MEAS] = 1.0 if im.leak_at_measured > 0.5 else 0.0
     CP[C_FSIDE] = 1.0 if vl.force_side > 0.5 else 0.0
     CP[C_FBAND] = vl.force_band
+    CP[C_LCFF] = im.load_compression_ff
     return CP, P, g
 
 

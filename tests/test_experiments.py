@@ -4,9 +4,11 @@ Reference figures measured on this implementation (max error, deg; nominal
 model, models/controller.toml):
 
     case       baseline  proposed  improved   paper baseline / proposed
-    sine-0.25    1.58      0.93      0.51      2.8 / 0.8
-    sine-0.5     2.66      2.61      2.52      2.4 / 0.9
-    walking      1.33      0.82      0.75      4.1 / 1.6
+    sine-0.25    1.58      0.93      0.53      2.8 / 0.8
+    sine-0.5     2.66      2.61      2.50      2.4 / 0.9
+    walking      1.33      0.82      0.58      4.1 / 1.6
+
+(improved = PFCV leak feed-forward + load-compression feed-forward)
 
 Targets of issue 3 that this model misses are kept as strict xfail tests
 with the measured number in the reason (never loosened).
@@ -20,9 +22,9 @@ from hydrobiped import experiments as ex
 from hydrobiped.params import load_model
 
 MEASURED = {  # (baseline, proposed, improved) max error, deg
-    "sine-0.25": (1.58, 0.93, 0.51),
-    "sine-0.5": (2.66, 2.61, 2.52),
-    "walking": (1.33, 0.82, 0.75),
+    "sine-0.25": (1.58, 0.93, 0.53),
+    "sine-0.5": (2.66, 2.61, 2.50),
+    "walking": (1.33, 0.82, 0.58),
 }
 TOL = 1.05  # regression margin over the measured figure
 
@@ -72,7 +74,7 @@ def test_target_proposed_at_or_below_paper_sines(table, case):
 
 
 @pytest.mark.xfail(strict=True, reason="target missed: improved beats proposed on walking "
-                   "by 9 % (0.75 vs 0.82 deg), not 30 %")
+                   "by 29.6 % (0.579 vs 0.822 deg), not 30 %")
 def test_target_improved_30_percent_on_walking(table):
     e = table["walking"]
     assert e["improved_max_err_deg"] <= 0.7 * e["proposed_max_err_deg"]

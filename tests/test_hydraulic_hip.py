@@ -103,9 +103,13 @@ def test_20_step_hydraulic_walk_proposed():
 def _recorded_params(case):
     """The gains the recording was made with: the bench file, and for the
     robot cases the robot additions of the former models/controller_robot.toml."""
+    # the load-compression feed-forward of the improved controller came later
+    # than the recording: off here, so the recorded law is what is compared
     if case == "bench":
-        return load_model(), load_controller_params()
+        return load_model(), load_controller_params().replace(
+            **{"improved.load_compression_ff": 0.0})
     p = load_controller_params().replace(**{
+        "improved.load_compression_ff": 0.0,
         "feedback.force_gain": 3e-3, "feedback.load_model": 0.0,
         "feedback.servo_kp": 4000.0, "feedback.servo_kd": 80.0,
         "feedback.rate_lowpass": 0.002, "feedback.compression_ff": 1.0})
