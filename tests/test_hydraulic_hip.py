@@ -80,6 +80,7 @@ def test_short_hydraulic_walk_tracking(hyd_walk):
     for s in ("left", "right"):
         assert r.hip_pitch_max_err_deg[s] < 1.05
         assert r.hip_pitch_rms_err_deg[s] < 0.2
+    assert r.knee_stance_max_flexion_deg < 10.0       # stretched knee (measured 8.6)
 
 
 @pytest.mark.slow
@@ -96,6 +97,8 @@ def test_20_step_hydraulic_walk_proposed():
     for s in ("left", "right"):
         assert r.hip_pitch_max_err_deg[s] < 1.05
         assert r.hip_pitch_rms_err_deg[s] < 0.25
+    assert r.knee_stance_max_flexion_deg < 10.0
+    assert r.distance_m > 4.5
 
 
 # -- the compiled controller kernel against the former pure-Python controllers -----
