@@ -257,6 +257,9 @@ def standing_com(robot: rb.Robot, pelvis_z: float, knee: float):
     return q, com
 
 
+COARSE_B_ITER = 8   # iteration cap of the second coarse pass (see solve_gait)
+
+
 def solve_gait(robot: rb.Robot, params, coarse_dt: float = 0.02, zmp_passes: int | None = None):
     """Gait plan + IK for ``params`` (a GaitParams).
 
@@ -281,7 +284,11 @@ def solve_gait(robot: rb.Robot, params, coarse_dt: float = 0.02, zmp_passes: int
     resA = solver.solve_plan(planA)
     pB = _replace(params, dt=coarse_dt)
     planB = gt.plan_gait(pB, zc, hip_offset=hips, pelvis_from_com=resA.q[:, :2])
+    # pass B only gives the pelvis xy for the fine passes; part of its
+    # targets are out of reach (the knee limit binds), so it is capped
+    solver.max_iter, full_iter = COARSE_B_ITER, solver.max_iter
     resB = solver.solve_plan(planB, resA.q[0])
+    solver.max_iter = full_iter
     plan = gt.plan_gait(params, zc, hip_offset=hips)
     pxy = np.stack([np.interp(plan.t, planB.t, resB.q[:, i]) for i in range(2)], axis=1)
     plan = gt.with_pelvis_xy(plan, pxy, hips, 0.369, 0.370)
