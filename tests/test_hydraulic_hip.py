@@ -71,9 +71,9 @@ def test_two_runs_identical(ctl):
 def test_short_hydraulic_walk_tracking(hyd_walk):
     """Measured (proposed, 4 steps, seed 0, models/controller_robot.toml tuned
     on 20-step walks: servo_kp 4000, servo_kd 80, force_gain 2 mm/s/N,
-    rate_lowpass 0): no fall, hip max error 0.97 / 0.87 deg (L/R), RMS
-    0.16 / 0.15 deg; the paper's walking target is 1.6 deg.  Thresholds:
-    measured + ~0.08 deg (max), 0.2 deg (RMS)."""
+    rate_lowpass 0): no fall, hip max error 0.85 / 0.90 deg (L/R), RMS
+    0.15 / 0.15 deg; the paper's walking target is 1.6 deg.  Thresholds:
+    1.05 deg (max; set at 0.97 deg measured before the planner speed-up), 0.2 deg (RMS)."""
     _, r = hyd_walk
     assert not r.fell
     assert r.steps_completed == STEPS
@@ -86,9 +86,9 @@ def test_short_hydraulic_walk_tracking(hyd_walk):
 @pytest.mark.slow
 def test_20_step_hydraulic_walk_proposed():
     """Proposed controller, 20 steps, seed 0, models/controller_robot.toml:
-    measured no fall, hip max error 0.95 / 0.94 deg (L/R), RMS 0.19 / 0.19 deg:
-    the paper's 1.6 deg walking target is met (also on seeds 1-4: worst
-    1.47 deg, seed 1).  Falls are chaotic in the gains and the seed, so this
+    measured no fall, hip max error 0.86 / 0.90 deg (L/R), RMS 0.18 / 0.19 deg:
+    the paper's 1.6 deg walking target is met (also on seeds 1, 2: worst
+    1.13 deg).  Falls are chaotic in the gains and the seed, so this
     checks one deterministic walk; thresholds: measured + ~0.1 deg."""
     hips = HydraulicHips("proposed", seed=0, n_steps=20 * 960 + 4000)
     r = walk.run_walk(steps=20, hip_actuator=hips, seed=0)
