@@ -9,7 +9,6 @@ import numpy as np
 
 from .bench import poppet_switches, simulate, static_state, valves_closed_inputs
 from .dataset import write_dataset
-from .errors import UserError
 from .params import load_model
 
 HELP = "run a reference-bench experiment"
