@@ -33,7 +33,6 @@ logs): two runs in one process give identical results.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -47,7 +46,7 @@ from .controllers import NCOUT, Demand, control_step, load_controller_params, ma
 from .linkage import kinematics
 from .params import Model, load_model, models_dir
 from .runlog import JointLog
-from .sensors import SensorModel
+from .sensors import SensorModel, _quant
 
 __all__ = ["HydraulicHips", "robot_hip_model_path", "HIP_OFFSET_RAD",
            "load_robot_controller_params", "robot_controller_path"]
@@ -81,11 +80,7 @@ LOG_COLUMNS = ("t", "p_a", "p_b", "p_cap", "p_rod", "y", "y_pred", "mode", "n_cm
 _NCOL = len(LOG_COLUMNS)
 
 
-def _quant(v, q):
-    return q * math.floor(v / q + 0.5) if q > 0.0 else v
-
-
-_quant_nb = njit(cache=True)(_quant)
+_quant_nb = njit(cache=True)(_quant)      # the sensor model's quantiser, compiled
 
 
 @njit(cache=True)
@@ -230,8 +225,3 @@ class HydraulicHips:
         n = self.k[side]
         log = self.sides[side].log
         return {name: log[:n, j].copy() for j, name in enumerate(LOG_COLUMNS)}
-
-    @staticmethod
-    def describe() -> str:
-        return (f"four-bar mounted at the hip: theta = hip_pitch - {math.degrees(HIP_OFFSET_RAD):g}"
-                " deg; tau = F dx/dtheta")

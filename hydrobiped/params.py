@@ -182,13 +182,6 @@ class PFCV:
     def tank_passage_area(self) -> float:
         return math.pi / 4.0 * self.tank_passage_diameter ** 2
 
-    def port_area(self, lift: float) -> float:
-        """Port flow area A(lift) of SPEC 1 (zero for a seated port)."""
-        if lift <= 0.0:
-            return 0.0
-        return min(math.pi * self.seat_diameter * lift, self.seat_annulus_area,
-                   self.tank_passage_area)
-
 
 @dataclass(frozen=True)
 class Linkage:
