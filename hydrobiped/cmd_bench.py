@@ -119,13 +119,14 @@ def _tracking(args) -> int:
         from . import __version__
         r.meta["package_version"] = __version__
         runs[name] = r
-        res[f"{name}_max_err_deg"] = r.summary["max_err_deg"]
-        res[f"{name}_rms_err_deg"] = r.summary["rms_err_deg"]
         _record(args, r, args.case, name if len(names) > 1 else None)
         if r.meta.get("interrupted"):
             print(f"hydrobiped: interrupted at t = {r.t[-1]:.3f} s; the recording holds "
                   "what ran", file=sys.stderr)
             return 130
+    res = ex.case_result(runs)
+    if args.plot:
+        _plot(args.plot, args.case, runs)
     if args.out:
         r = runs["proposed" if "proposed" in runs else names[0]]
         j = r.joints["hip"]
@@ -146,17 +147,43 @@ def _tracking(args) -> int:
     for name in names:
         print(f"  {name:<9} max {res[name + '_max_err_deg']:6.2f} deg   "
               f"rms {res[name + '_rms_err_deg']:6.2f} deg   ({runs[name].meta['controller_label']})")
+    _print_actuation(res["actuation"])
     if args.case in ex.PAPER:
         b, p = ex.PAPER[args.case]
         print(f"  paper     baseline {b:.1f} deg, proposed {p:.1f} deg")
     return 0
 
 
+def _plot(path, case: str, runs: dict) -> None:
+    from .plots import plot_joint_runs
+    from . import experiments as ex
+    err = {k: r.summary["max_err_deg"] for k, r in runs.items()}
+    plot_joint_runs(runs, path, f"bench {case}: {ex.CASES[case].description}", max_err=err)
+    print(f"wrote {path}", file=sys.stderr)
+
+
+def _print_actuation(act: dict) -> None:
+    print("  actuation (per demand reversal: pump reversals, PFCV switches; fraction of time "
+          "in pressure mode, at the speed limit; max command slew):")
+    for name, a in act.items():
+        print(f"    {name:<9} {a['pump_reversals_per_demand_reversal']:5.2f} "
+              f"{a['pfcv_switches_per_demand_reversal']:5.2f}   "
+              f"{a['pressure_mode_fraction']:6.3f} {a['speed_limit_fraction']:6.3f}   "
+              f"{a['max_cmd_slew_rpm_per_s']:8.0f} rpm/s")
+
+
 def _all(args) -> int:
     """The table of every tracking case."""
     from . import experiments as ex
     model, ctrl_model, params = _models(args)
-    out = ex.bench_all(model=model, ctrl_model=ctrl_model, params=params, seed=args.seed)
+    runs = {} if args.plot else None
+    out = ex.bench_all(model=model, ctrl_model=ctrl_model, params=params, seed=args.seed,
+                       keep_runs=runs)
+    if args.plot:
+        import os
+        os.makedirs(args.plot, exist_ok=True)
+        for c, rr in runs.items():
+            _plot(os.path.join(args.plot, f"bench-{c}.png"), c, rr)
     if args.json:
         print(json.dumps(out, indent=2))
         return 0
@@ -169,6 +196,11 @@ def _all(args) -> int:
     print("rms error, deg: " + "; ".join(
         f"{c} {e['baseline_rms_err_deg']:.2f}/{e['proposed_rms_err_deg']:.2f}/"
         f"{e['improved_rms_err_deg']:.2f}" for c, e in out["cases"].items()))
+    print("baseline on an ideal PFCV (max error, deg): " + ", ".join(
+        f"{c} {e['baseline_max_err_deg']:.2f}" for c, e in out["ideal_pfcv"].items()))
+    for c, e in out["cases"].items():
+        print(f"{c}:")
+        _print_actuation(e["actuation"])
     return 0
 
 
@@ -232,6 +264,10 @@ def add_arguments(p):
     p.add_argument("--out", help="write the run's signals as a dataset CSV (SPEC 3 columns)")
     p.add_argument("--duration", type=float, default=12.0, help="valves-closed: duration, s")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--plot", metavar="FILE.png|DIR",
+                   help="tracking cases: figure (angle, error, pump, poppet; pressure mode "
+                        "shaded) of every controller; with all: a directory of "
+                        "bench-CASE.png")
 
 
 def run(args) -> int:

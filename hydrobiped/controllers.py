@@ -1,6 +1,7 @@
-"""Joint controllers of the reference bench: flow control (the paper's [14]),
-poppet-predicting pressure control (the paper's Section II-C, eq. 6-11,
-Fig. 5) and an improvement of our own.
+"""Joint controllers of the hydraulic joint: flow control (the paper's
+reference [14]), the paper's poppet-predicting pressure control (eq. 6-11,
+Fig. 5) and an improvement of our own.  The laws are written down in
+``docs/control.md``; this docstring is the short version.
 
 Every controller is an object with one method
 ``step(sensors, demand, dt) -> Command``.  It sees only a
@@ -11,43 +12,42 @@ own :class:`~hydrobiped.params.Model` instance, by default the same file as
 the plant, so plant/controller mismatch can be studied.  Gains come from
 ``models/controller.toml`` (:func:`load_controller_params`).
 
-Sign conventions (SPEC 1-2): v > 0 extends the cylinder (lowers theta);
-the cap (node B side) is then the meter-in chamber and the pump runs at
-n < 0.  v < 0 retracts (theta rises), the rod side (node A) is meter-in,
-n > 0.
+Sign conventions: v > 0 extends the cylinder (lowers theta); the cap (node B
+side) is then the meter-in chamber and the pump runs at n < 0.  v < 0
+retracts (theta rises), the rod side (node A) is meter-in, n > 0.
 
-Common outer loop (identical in all three controllers, same gains)::
+Outer loop (identical in all three controllers, same gains)::
 
-    e      = theta_d - theta
-    w_c    = omega_d + kp e + ki int(e)                  joint-rate command
-    F      = p_cap A_c - p_rod A_r                       measured cylinder force
-    F_ff   = (J alpha_d + M g l sin(theta) + b omega_d) / (dx/dtheta)
-    dF     = highpass(F - F_ff)                          force-error (active damping)
-    v      = dx/dtheta * w_c - kf dF                     demanded piston velocity
-    Q_in   = A_in |v|,  A_in = A_c (v > 0) or A_r (v < 0)  meter-in flow
+    e    = theta_d - theta
+    w_c  = omega_d + kp e + ki int(e)        joint-rate command (integrator held
+                                             while in pressure mode)
+    F    = p_cap A_c - p_rod A_r             measured cylinder force
+    v    = dx/dtheta w_c - kf HP(F)          demanded piston velocity
+    Q_in = A_in |v|                          meter-in flow (A_c or A_r)
 
-The force-error term makes the pump a Maxwell element (a dashpot of 1/kf in
-series with the oil spring): it damps the 2-3 Hz oil-column resonance that
-limits a position-only loop to a very low gain.
+``HP`` is a first-order high-pass (time constant ``force_highpass``): the
+static load is not fed back, only its changes, so the term is the small
+active damping the lightly damped oil-column/pendulum mode needs (a
+dashpot 1/kf in series with the oil spring) and not a force servo.
 
-Valve law (all controllers): the meter-in valve opens with the demanded
-flow, ``u_in = meter_in_opening + Q_in / (CdA_max sqrt(2 meter_in_dp / rho))``
-(clipped to 1; eq. 10 uses this known opening as A_PV); the meter-out valve is throttled so that, at the
-demanded meter-out flow ``Q_out = A_out |v|``, it drops ``meter_out_dp``:
-``u_out = u_min + Q_out / (CdA_max sqrt(2 dp / rho))``, clipped to
-``[u_min, meter_in_opening]``.  The pump therefore always pushes the load
-against a back-pressure of about ``meter_out_dp`` and its suction side stays
-the low-pressure side also under an overrunning (gravity-assisted) load, so
-the PFCV switches at velocity reversals, where flows are small, and not at
-the load's zero crossings, where they are largest.  Which valve is meter-in
+Valve law: the meter-in valve opens with the demanded flow (flow mode) or
+stays at the fixed opening ``pressure_mode.valve_opening`` (pressure mode,
+eq. 10's A_PV); the meter-out valve is throttled to drop ``meter_out_dp``
+at the demanded meter-out flow, so the pump's suction side stays the
+low-pressure side also under an overrunning load.  Which side is meter-in
 follows the sign of v with a hysteresis of ``direction_band``.
 
-Flow mode: ``n = -/+ Q_in / D_p`` (all of the pump flow is assumed to reach
-the meter-in chamber).
+Flow mode: ``n = -/+ Q_in / D_p``.
 
-Pressure mode (our reading of eq. 10-11, see :class:`PoppetPressureControl`):
-``P_d = rho/2 (Q_in / (Cd A_PV))^2 + p_meter-in chamber``,
-``Q_pump = Q_in + (V0/K) (P_d - P_port) / T_p``.
+Pressure mode (proposed and improved; Fig. 5): entered when the predicted
+poppet leaves the port that must discharge open to tank; the discharge side
+is then latched until the predicted poppet seats that port.  Eq. 10-11:
+``P_d = max(rho/2 (Q_in / (Cd A_PV))^2 + p_meter-in, p_suction + dp_switch)``,
+``Q_pump = Q_in + (V0/K) (P_d - P_port) / T_p`` (never reversed).
+
+Drive: every controller's pump command is slew-limited (``drive.max_slew``,
+rpm/s) before the speed-limit clip: a real servo motor cannot reverse a
+pump faster.
 """
 
 from __future__ import annotations
@@ -61,8 +61,9 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from .circuit import (pack, K_AC, K_AR, K_CDAV, K_DISP, K_NLIM, K_RHO, K_LX, K_BULK,
-                      K_VC0, K_VR0, K_STROKE)
+from .circuit import (pack, pfcv_area, K_AC, K_AR, K_CDAV, K_DISP, K_NLIM, K_RHO, K_LX,
+                      K_BULK, K_VC0, K_VR0, K_STROKE, K_PCD, K_DPCR)
+from .laws import orifice_flow
 from .linkage import geometry_array, kinematics
 from .params import UNIT, Model, ModelFileError, models_dir, q, section_from
 from .runlog import MODE_FLOW, MODE_PRESSURE
@@ -86,6 +87,7 @@ _UNIT.update({
     "mm3_per_mpa": 1e-9 / 1e6,      # m^3/Pa
     "nm_per_rad": 1.0,
     "nms_per_rad": 1.0,
+    "rpm_per_s": 1.0,               # pump speeds stay in rpm
 })
 
 
@@ -97,20 +99,25 @@ def cq(default: float, unit: str, lo: float = -math.inf, hi: float = math.inf,
 
 @dataclass(frozen=True)
 class Feedback:
-    kp: float = cq(12.0, "per_s", 0, doc="position gain on the joint-rate command")
-    ki: float = cq(20.0, "per_s2", 0, doc="integral gain")
-    force_gain: float = cq(60.0, "mm_per_s_per_kn", 0,
-                           doc="kf: piston velocity per N of force error (active damping)")
-    force_highpass: float = cq(0.0, "s", 0,
-                               doc="time constant of the force-error high-pass; 0 = none")
-    load_model: float = cq(1.0, "", 0, 1, doc="1: force error against the model's load force")
-    # robot additions (all default OFF: the bench results do not change)
+    kp: float = cq(30.0, "per_s", 0, doc="position gain on the joint-rate command")
+    ki: float = cq(20.0, "per_s2", 0, doc="integral gain (held in pressure mode)")
+    rate_gain: float = cq(0.0, "", 0,
+                          doc="kd: joint-rate command per rad/s of rate error "
+                              "(omega_d - omega_est)")
+    force_gain: float = cq(300.0, "mm_per_s_per_kn", 0,
+                           doc="kf: piston velocity per N of high-passed force (active damping)")
+    force_highpass: float = cq(0.2, "s", 0,
+                               doc="time constant of the force high-pass; 0 = no high-pass")
+    load_model: float = cq(0.0, "", 0, 1,
+                           doc="1: the force is taken against the model's load force")
+    # robot additions (all default OFF)
     servo_kp: float = cq(0.0, "nm_per_rad", 0,
                          doc="torque reference tau_r = servo_kp e + servo_kd (omega_d - omega_est); "
-                             "the force error is taken against tau_r / (dx/dtheta); 0 = off")
+                             "the force is taken against tau_r / (dx/dtheta); 0 = off")
     servo_kd: float = cq(0.0, "nms_per_rad", 0, doc="damping of the torque reference")
     rate_lowpass: float = cq(0.0, "s", 0,
-                             doc="low-pass time constant of the finite-difference joint rate")
+                             doc="low-pass time constant of the finite-difference joint rate "
+                                 "omega_est")
     compression_ff: float = cq(0.0, "", 0, 2,
                                doc="fraction of the compression flow (V/K) dF_r/dt of the torque "
                                    "reference's change fed forward to the piston velocity")
@@ -118,11 +125,11 @@ class Feedback:
 
 @dataclass(frozen=True)
 class ValveLaw:
-    meter_in_opening: float = cq(1.0, "", 0, 1, lo_open=True,
+    meter_in_opening: float = cq(0.2, "", 0, 1, lo_open=True,
                                  doc="meter-in opening at zero flow (the least)")
-    meter_in_dp: float = cq(0.0, "mpa", 0,
+    meter_in_dp: float = cq(0.3, "mpa", 0,
                             doc="meter-in opening grows to drop this at the demanded flow; 0 = fixed")
-    meter_out_dp: float = cq(1.0, "mpa", 0, doc="meter-out drop at the demanded flow")
+    meter_out_dp: float = cq(2.0, "mpa", 0, doc="meter-out drop at the demanded flow")
     meter_out_min_opening: float = cq(0.01, "", 0, 1, doc="u_min")
     direction_band: float = cq(0.5, "mm_per_s", 0, doc="hysteresis of the meter-in side choice")
     force_side: float = cq(0.0, "", 0, 1,
@@ -136,9 +143,20 @@ class PressureMode:
     v0_over_k: float = cq(86.7, "mm3_per_mpa", 0, lo_open=True, doc="eq. 11 V0/K")
     period: float = cq(0.001, "s", 0, lo_open=True, doc="T_p of eq. 11 (dP/dt ~ (P_d-P)/T_p)")
     lift_on: float = cq(0.05, "mm", 0, doc="enter pressure mode above this discharge-port lift")
-    lift_off: float = cq(0.001, "mm", 0, doc="back to flow mode below this lift")
+    lift_off: float = cq(0.001, "mm", 0, doc="back to flow mode below this lift (seated)")
+    valve_opening: float = cq(0.2, "", 0, 1, lo_open=True,
+                              doc="meter-in opening held in pressure mode (eq. 10's A_PV)")
+    switch_dp: float = cq(0.3, "mpa", 0,
+                          doc="least discharge pressure above the suction port in pressure "
+                              "mode, so the poppet crosses promptly")
     predictor_substep: float = cq(2e-5, "s", 0, 1e-3, lo_open=True,
                                   doc="PFCV predictor sub-step")
+
+
+@dataclass(frozen=True)
+class Drive:
+    max_slew: float = cq(50000.0, "rpm_per_s", 0, lo_open=True,
+                         doc="largest change of the pump command per second (servo drive)")
 
 
 @dataclass(frozen=True)
@@ -153,7 +171,7 @@ class Improved:
 
 
 CONTROLLER_SECTIONS = {"feedback": Feedback, "valves": ValveLaw,
-                       "pressure_mode": PressureMode, "improved": Improved}
+                       "pressure_mode": PressureMode, "drive": Drive, "improved": Improved}
 
 
 @dataclass(frozen=True)
@@ -161,6 +179,7 @@ class ControllerParams:
     feedback: Feedback = field(default_factory=Feedback)
     valves: ValveLaw = field(default_factory=ValveLaw)
     pressure_mode: PressureMode = field(default_factory=PressureMode)
+    drive: Drive = field(default_factory=Drive)
     improved: Improved = field(default_factory=Improved)
 
     def replace(self, **kw) -> "ControllerParams":
@@ -219,35 +238,55 @@ class Command:
     y_pred: float = math.nan   # predicted poppet position, m (nan: no predictor)
     p_demand: float = math.nan  # pressure-mode demand P_d, Pa (nan in flow mode)
 
-
 # -- controller kernel --------------------------------------------------------------
 #
 # The three controllers share one compiled step, :func:`control_step`, on a
 # parameter array ``CP`` (``C_*`` indices, built once from the model and the
-# gains) and a state array ``CS`` (``S_*``).  The classes below keep the
-# ``step(sensors, demand, dt) -> Command`` API (the bench) and call the kernel;
-# the robot's hip (hydraulic_hip.py) calls :func:`control_step` directly from
-# its own fused kernel.  The kernel reproduces the former pure-Python
-# implementation operation by operation (bit-identical commands, see
-# tests/test_hydraulic_hip.py and the bench figures).
+# gains by :func:`controller_arrays`) and a state array ``CS`` (``S_*``).
+# The classes below keep the ``step(sensors, demand, dt) -> Command`` API
+# (the bench); the robot's hip calls :func:`control_step` from its own fused
+# kernel.  The step is split into small compiled stages, one per block of
+# the control law (outer loop, side choice, valves, mode, pressure mode,
+# drive).
 
 KIND_FLOW, KIND_PROPOSED, KIND_IMPROVED = 0, 1, 2
+
+# CP: the packed parameter layout (one name per slot)
+CP_NAMES = (
+    "kind", "cap_area", "rod_area", "displacement_per_rpm", "speed_limit", "density",
+    "valve_cda_max", "pfcv_stroke", "bulk_rod_area2", "bulk_cap_area2", "cap_volume0",
+    "rod_volume0", "stroke", "load_inertia", "load_mgl", "load_damping", "kp", "ki",
+    "force_gain", "force_highpass", "use_load_model", "servo_kp", "servo_kd", "use_servo",
+    "rate_lowpass", "compression_ff", "meter_in_opening", "meter_in_scale",
+    "meter_out_min", "meter_out_scale", "direction_band", "eq11_gain", "lift_on",
+    "lift_off", "predictor_substep", "leak_gain", "leak_at_measured", "force_side",
+    "force_band", "load_compression_ff", "pm_opening", "switch_dp", "max_slew", "rate_gain",
+    "switch_flow",
+)
 (C_KIND, C_AC, C_AR, C_DISP_RPM, C_NLIM, C_RHO, C_CDAV, C_LX, C_KAR2, C_KAC2, C_VC0, C_VR0,
  C_STROKE, C_INERTIA, C_MGL, C_BJ, C_KP, C_KI, C_KF, C_TAU_HP, C_USE_LOAD, C_SKP, C_SKD,
  C_USE_SERVO, C_TAU_W, C_CFF, C_U_IN, C_IN_SCALE, C_U_MIN, C_OUT_SCALE, C_VBAND, C_CGAIN,
- C_LIFT_ON, C_LIFT_OFF, C_PRED_H, C_LEAK_GAIN, C_LEAK_MEAS, C_FSIDE, C_FBAND, C_LCFF, NCP) = range(41)
+ C_LIFT_ON, C_LIFT_OFF, C_PRED_H, C_LEAK_GAIN, C_LEAK_MEAS, C_FSIDE, C_FBAND, C_LCFF,
+ C_PM_OPEN, C_SWITCH_DP, C_SLEW, C_KD, C_Q_SWITCH) = range(len(CP_NAMES))
+NCP = len(CP_NAMES)
+
+# CS: the controller's state
+CS_NAMES = ("integral", "force_lowpass", "force_lp_started", "direction", "velocity",
+            "theta_prev", "rate_estimate", "force_ref_prev", "meter_in_opening", "mode",
+            "poppet_y", "poppet_yd", "n_prev", "demand_direction", "armed")
 (S_IE, S_F_LP, S_F_INIT, S_DIR, S_V, S_TH_PREV, S_W_EST, S_F_REF_PREV, S_U_IN_NOW, S_MODE,
- S_Y, S_YD, NCS) = range(13)
+ S_Y, S_YD, S_N_PREV, S_DDIR, S_ARMED) = range(len(CS_NAMES))
+NCS = len(CS_NAMES)
+
 # kernel output: n_cmd, valve_1a, valve_1b, mode, y_pred, p_demand
+(O_N, O_U1A, O_U1B, O_MODE, O_Y_PRED, O_P_DEMAND) = range(6)
 NCOUT = 6
 
 
 @njit(cache=True)
 def _rpm(CP, q):
-    """Pump speed for a flow (m^3/s), + = discharge at A (n > 0), clipped."""
-    n = q / CP[C_DISP_RPM]
-    nlim = CP[C_NLIM]
-    return nlim if n > nlim else (-nlim if n < -nlim else n)
+    """Pump speed for a flow (m^3/s), + = discharge at A (n > 0), unclipped."""
+    return q / CP[C_DISP_RPM]
 
 
 @njit(cache=True)
@@ -257,148 +296,235 @@ def _flow_command(CP, v):
 
 
 @njit(cache=True)
+def _highpass(CP, CS, f, dt):
+    """First-order high-pass of the force (time constant ``force_highpass``)."""
+    tau_hp = CP[C_TAU_HP]
+    if tau_hp <= 0.0:
+        return f
+    if CS[S_F_INIT] == 0.0:
+        CS[S_F_LP] = f
+        CS[S_F_INIT] = 1.0
+    CS[S_F_LP] += (f - CS[S_F_LP]) * dt / (tau_hp + dt)
+    return f - CS[S_F_LP]
+
+
+@njit(cache=True)
+def _rate_estimate(CP, CS, th, dt):
+    """Joint rate from the measured angle: a finite difference, low-passed
+    with ``rate_lowpass`` (0 at the first sample)."""
+    th_prev = CS[S_TH_PREV]
+    if th_prev == th_prev:      # not nan
+        w = (th - th_prev) / dt
+        tau_w = CP[C_TAU_W]
+        if tau_w <= 0.0:
+            CS[S_W_EST] = w
+        else:
+            CS[S_W_EST] = CS[S_W_EST] + (w - CS[S_W_EST]) * dt / (tau_w + dt)
+    CS[S_TH_PREV] = th
+    return CS[S_W_EST]
+
+
+@njit(cache=True)
+def _compression_flow(CP, CS, f_ref, pc, pr, x_now, dt, gain):
+    """Piston velocity that compresses the loaded chamber for the change of
+    the force reference ``f_ref`` over one period: dF = (K A^2 / V) dx."""
+    frp = CS[S_F_REF_PREV]
+    CS[S_F_REF_PREV] = f_ref
+    if frp != frp:
+        return 0.0
+    ac, ar = CP[C_AC], CP[C_AR]
+    if pr * ar > pc * ac:   # loaded chamber's piston stiffness K A^2 / V
+        kx = CP[C_KAR2] / (CP[C_VR0] + ar * (CP[C_STROKE] - x_now))
+    else:
+        kx = CP[C_KAC2] / (CP[C_VC0] + ac * x_now)
+    return gain * (f_ref - frp) / dt / kx
+
+
+@njit(cache=True)
+def _outer_loop(CP, CS, g, pc, pr, th, th_d, om_d, al_d, dt):
+    """(v, f_ref, v_d): the piston velocity command (m/s, + extends), the
+    force reference (N; 0 unless a robot option sets one) and the piston
+    velocity of the demand alone (dx/dtheta omega_d)."""
+    x_now, dxdth, _, _, _, _, _ = kinematics(g, th)
+    e = th_d - th
+    if CS[S_MODE] == MODE_FLOW or CP[C_KIND] == KIND_FLOW:
+        CS[S_IE] += e * dt          # held while in pressure mode
+    wc = om_d + CP[C_KP] * e + CP[C_KI] * CS[S_IE]
+    w_est = 0.0
+    if CP[C_KD] > 0.0 or CP[C_USE_SERVO] > 0.5:
+        w_est = _rate_estimate(CP, CS, th, dt)
+        wc += CP[C_KD] * (om_d - w_est)
+    f = pc * CP[C_AC] - pr * CP[C_AR]
+    if CP[C_USE_LOAD] > 0.5:
+        f -= (CP[C_INERTIA] * al_d + CP[C_MGL] * math.sin(th) + CP[C_BJ] * om_d) / dxdth
+    f_ref = 0.0
+    if CP[C_USE_SERVO] > 0.5:
+        # robot option: servo-like torque reference, as a cylinder force
+        f_ref = (CP[C_SKP] * e + CP[C_SKD] * (om_d - w_est)) / dxdth
+        f -= f_ref
+    v = dxdth * wc - CP[C_KF] * _highpass(CP, CS, f, dt)
+    cff = CP[C_CFF]
+    if CP[C_KIND] == KIND_IMPROVED and CP[C_LCFF] > 0.0 and CP[C_USE_LOAD] > 0.5:
+        # improved (bench): compression flow of the demanded load force's change
+        cff = CP[C_LCFF]
+        f_ref = (CP[C_INERTIA] * al_d + CP[C_MGL] * math.sin(th_d) + CP[C_BJ] * om_d) / dxdth
+    if cff > 0.0:
+        v += _compression_flow(CP, CS, f_ref, pc, pr, x_now, dt, cff)
+    return v, f_ref, dxdth * om_d
+
+
+@njit(cache=True)
+def _choose_side(CP, CS, v, f_ref):
+    """Meter-in side (+1 cap, -1 rod) with hysteresis; held while latched."""
+    if CS[S_MODE] == MODE_PRESSURE:
+        return CS[S_DIR]
+    if CP[C_FSIDE] > 0.5 and CP[C_USE_SERVO] > 0.5:
+        band, s = CP[C_FBAND], f_ref
+    else:
+        band, s = CP[C_VBAND], v
+    if s > band:
+        CS[S_DIR] = 1.0
+    elif s < -band:
+        CS[S_DIR] = -1.0
+    return CS[S_DIR]
+
+
+@njit(cache=True)
+def _meter_flows(CP, direction, v):
+    """(meter-in flow, meter-out flow), m^3/s, for the chosen side."""
+    ac, ar = CP[C_AC], CP[C_AR]
+    vv = v * direction
+    if vv <= 0.0:
+        return 0.0, 0.0
+    if direction > 0.0:
+        return ac * vv, ar * vv
+    return ar * vv, ac * vv
+
+
+@njit(cache=True)
+def _valve_openings(CP, direction, q_in, q_out, pressure_mode):
+    """(valve 1a, valve 1b, meter-in opening)."""
+    if pressure_mode:
+        u_in = CP[C_PM_OPEN]
+    else:
+        u_in = CP[C_U_IN] + q_in * CP[C_IN_SCALE]
+        u_in = 1.0 if u_in > 1.0 else u_in
+    u_out = CP[C_U_MIN] + q_out * CP[C_OUT_SCALE]
+    u_out = u_in if u_out > u_in else u_out
+    if CP[C_FSIDE] > 0.5 and CP[C_USE_SERVO] > 0.5:
+        return u_in, u_in, u_in     # force-side law: no meter-out throttling
+    if direction > 0.0:
+        return u_out, u_in, u_in
+    return u_in, u_out, u_in
+
+
+@njit(cache=True)
+def _discharge_lift(CP, direction, y):
+    """Predicted lift of the port that must discharge (B when extending)."""
+    return CP[C_LX] - y if direction > 0.0 else y
+
+
+@njit(cache=True)
+def _demand_side(CP, CS, v_d):
+    """Side the *demanded* piston velocity ``v_d`` asks for (+1 extends), with
+    the same hysteresis as the meter-in side."""
+    band, old = CP[C_VBAND], CS[S_DDIR]
+    if v_d > band:
+        CS[S_DDIR] = 1.0
+    elif v_d < -band:
+        CS[S_DDIR] = -1.0
+    if CS[S_DDIR] != old:
+        CS[S_ARMED] = 1.0       # a demand reversal: one pressure-mode cycle allowed
+    return CS[S_DDIR]
+
+
+@njit(cache=True)
+def _select_mode(CP, CS, v_d, y):
+    """Fig. 5: pressure mode from the moment the predicted poppet leaves open
+    the port that the demanded motion must discharge through, until it seats
+    that port; the side is latched meanwhile.  One mode cycle per demand
+    reversal: a reversal that only the feedback asks for (an overshoot) is
+    left to flow mode."""
+    if CS[S_MODE] == MODE_FLOW:
+        side = _demand_side(CP, CS, v_d)
+        if CS[S_ARMED] > 0.5 and _discharge_lift(CP, side, y) > CP[C_LIFT_ON]:
+            CS[S_MODE] = MODE_PRESSURE
+            CS[S_DIR] = side
+            CS[S_ARMED] = 0.0
+    elif _discharge_lift(CP, CS[S_DIR], y) < CP[C_LIFT_OFF]:
+        CS[S_MODE] = MODE_FLOW
+        _demand_side(CP, CS, v_d)
+    return CS[S_MODE]
+
+
+@njit(cache=True)
+def _pressure_flow(CP, PP, direction, q_in, y, pa, pb, pc, pr):
+    """Eq. 10-11: (pump flow >= 0 out of the discharge port, P_d)."""
+    if direction > 0.0:     # discharge at B into the cap
+        p_in, p_act, p_suc = pc, pb, pa
+    else:
+        p_in, p_act, p_suc = pr, pa, pb
+    r = q_in / (CP[C_CDAV] * CP[C_PM_OPEN])
+    p_d = 0.5 * CP[C_RHO] * r * r + p_in
+    p_min = p_suc + CP[C_SWITCH_DP]
+    p_d = p_min if p_d < p_min else p_d
+    q = q_in + CP[C_CGAIN] * (p_d - p_act)
+    q_max = q_in + CP[C_Q_SWITCH]
+    q = q_max if q > q_max else q
+    if CP[C_KIND] == KIND_IMPROVED:
+        # PFCV leak feed-forward: predicted flow of the open discharge port
+        p_l = p_act if CP[C_LEAK_MEAS] > 0.5 else p_d
+        qa, qb = port_flows(PP, y, p_l, p_l)
+        q = q + CP[C_LEAK_GAIN] * (qb if direction > 0.0 else qa)
+    return (q if q > 0.0 else 0.0), p_d
+
+
+@njit(cache=True)
+def _drive(CP, CS, n, dt):
+    """Slew limit, then the speed limit: what the servo drive is asked."""
+    n_prev, dn = CS[S_N_PREV], CP[C_SLEW] * dt
+    if n > n_prev + dn:
+        n = n_prev + dn
+    elif n < n_prev - dn:
+        n = n_prev - dn
+    nlim = CP[C_NLIM]
+    n = nlim if n > nlim else (-nlim if n < -nlim else n)
+    CS[S_N_PREV] = n
+    return n
+
+
+@njit(cache=True)
 def control_step(CP, CS, g, PP, pa, pb, pc, pr, th, th_d, om_d, al_d, dt, out):
     """One control period of any of the three controllers (``CP[C_KIND]``)
     from the sensor values (pa, pb, pc, pr, th) and the demand; updates the
     state ``CS`` and writes (n_cmd, valve_1a, valve_1b, mode, y_pred, p_d)
     into ``out``.  ``PP``: the predictor's packed circuit parameters."""
     kind = int(CP[C_KIND])
-    ac, ar = CP[C_AC], CP[C_AR]
-    # PFCV predictor (eq. 6) on the measured port pressures
     y = math.nan
-    if kind != KIND_FLOW:
-        yy, yd = predict(PP, CS[S_Y], CS[S_YD], pa, pb, dt, CP[C_PRED_H])
-        CS[S_Y], CS[S_YD] = yy, yd
-        y = yy
-    # ---- common outer loop: demanded piston velocity (m/s, + extends)
-    x_now, dxdth, _, _, _, _, _ = kinematics(g, th)
-    e = th_d - th
-    CS[S_IE] += e * dt
-    wc = om_d + CP[C_KP] * e + CP[C_KI] * CS[S_IE]
-    f = pc * ac - pr * ar
-    if CP[C_USE_LOAD] > 0.5:
-        f -= (CP[C_INERTIA] * al_d + CP[C_MGL] * math.sin(th) + CP[C_BJ] * om_d) / dxdth
-    f_ref = 0.0
-    if CP[C_USE_SERVO] > 0.5:
-        th_prev = CS[S_TH_PREV]
-        if th_prev == th_prev:      # not nan
-            w = (th - th_prev) / dt
-            tau_w = CP[C_TAU_W]
-            if tau_w <= 0.0:
-                CS[S_W_EST] = w
-            else:
-                CS[S_W_EST] = CS[S_W_EST] + (w - CS[S_W_EST]) * dt / (tau_w + dt)
-        CS[S_TH_PREV] = th
-        f_ref = (CP[C_SKP] * e + CP[C_SKD] * (om_d - CS[S_W_EST])) / dxdth
-        f -= f_ref
-    tau_hp = CP[C_TAU_HP]
-    if tau_hp > 0.0:
-        if CS[S_F_INIT] == 0.0:
-            CS[S_F_LP] = f
-            CS[S_F_INIT] = 1.0
-        CS[S_F_LP] += (f - CS[S_F_LP]) * dt / (tau_hp + dt)
-        f -= CS[S_F_LP]
-    v = dxdth * wc - CP[C_KF] * f
-    cff = CP[C_CFF]
-    if kind == KIND_IMPROVED and CP[C_LCFF] > 0.0 and CP[C_USE_LOAD] > 0.5:
-        # improved (bench): compression flow of the demanded load force's
-        # change, by the same law as the robot's compression feed-forward
-        cff = CP[C_LCFF]
-        f_ref = (CP[C_INERTIA] * al_d + CP[C_MGL] * math.sin(th_d) + CP[C_BJ] * om_d) / dxdth
-    if cff > 0.0:
-        # compression flow of the reference's change: dF/dt = (K A^2 / V) * dv
-        frp = CS[S_F_REF_PREV]
-        if frp == frp:
-            if pr * ar > pc * ac:   # loaded chamber's piston stiffness K A^2 / V
-                kx = CP[C_KAR2] / (CP[C_VR0] + ar * (CP[C_STROKE] - x_now))
-            else:
-                kx = CP[C_KAC2] / (CP[C_VC0] + ac * x_now)
-            v += cff * (f_ref - frp) / dt / kx
-        CS[S_F_REF_PREV] = f_ref
-    fside = CP[C_FSIDE] > 0.5 and CP[C_USE_SERVO] > 0.5
-    if fside:
-        # force-side law: the side that must hold the force reference is the
-        # pressurised (meter-in) side; the pump then moves oil in or out of it
-        # without switching the PFCV, which only switches when the force
-        # reference changes sign (the loaded side really changes)
-        fband = CP[C_FBAND]
-        if f_ref > fband:
-            CS[S_DIR] = 1.0
-        elif f_ref < -fband:
-            CS[S_DIR] = -1.0
-    else:
-        vband = CP[C_VBAND]
-        if v > vband:
-            CS[S_DIR] = 1.0
-        elif v < -vband:
-            CS[S_DIR] = -1.0
+    if kind != KIND_FLOW:       # PFCV predictor (eq. 6) on the measured port pressures
+        CS[S_Y], CS[S_YD] = predict(PP, CS[S_Y], CS[S_YD], pa, pb, dt, CP[C_PRED_H])
+        y = CS[S_Y]
+    v, f_ref, v_d = _outer_loop(CP, CS, g, pc, pr, th, th_d, om_d, al_d, dt)
     CS[S_V] = v
-    direction = CS[S_DIR]
-    # ---- valve law: meter-in opened with the flow, meter-out throttled
-    if direction > 0.0:     # extending: cap meters in through 1b, rod out through 1a
-        if v > 0.0:
-            q_in, q_out = ac * v, ar * v
-        else:
-            q_in, q_out = 0.0, 0.0
-    else:
-        if v < 0.0:
-            q_in, q_out = -ar * v, -ac * v
-        else:
-            q_in, q_out = 0.0, 0.0
-    if fside:
-        # flow in or out of the pressurised chamber sets the piston velocity
-        a_p = ac if direction > 0.0 else ar
-        q_in = a_p * abs(v)
-    u_in = CP[C_U_IN] + q_in * CP[C_IN_SCALE]
-    u_in = 1.0 if u_in > 1.0 else u_in
+    direction = _choose_side(CP, CS, v, f_ref)
+    mode = MODE_FLOW
+    if kind != KIND_FLOW:
+        mode = _select_mode(CP, CS, v_d, y)
+        direction = CS[S_DIR]
+    q_in, q_out = _meter_flows(CP, direction, v)
+    ua, ub, u_in = _valve_openings(CP, direction, q_in, q_out, mode == MODE_PRESSURE)
     CS[S_U_IN_NOW] = u_in
-    u_out = CP[C_U_MIN] + q_out * CP[C_OUT_SCALE]
-    u_out = u_in if u_out > u_in else u_out
-    if fside:
-        ua, ub = u_in, u_in         # no meter-out throttling: no overrun to restrain
-    elif direction > 0.0:
-        ua, ub = u_out, u_in
+    p_d = math.nan
+    if mode == MODE_PRESSURE:
+        q, p_d = _pressure_flow(CP, PP, direction, q_in, y, pa, pb, pc, pr)
+        n = _rpm(CP, -q if direction > 0.0 else q)
+    elif CP[C_FSIDE] > 0.5 and CP[C_USE_SERVO] > 0.5:
+        n = _rpm(CP, -(CP[C_AC] if direction > 0.0 else CP[C_AR]) * v)
     else:
-        ua, ub = u_in, u_out
-    out[1], out[2], out[4], out[5] = ua, ub, y, math.nan
-    if fside:
-        n_flow = _rpm(CP, -a_p * v)
-    else:
-        n_flow = _flow_command(CP, v)
-    if kind == KIND_FLOW:
-        out[0], out[3] = n_flow, MODE_FLOW
-        return
-    # ---- mode selection (Fig. 5): pressure mode while the discharge port is open
-    lx = CP[C_LX]
-    if direction > 0.0:     # discharge at B, meter-in cap
-        lift, p_in, p_act = lx - y, pc, pb
-    else:
-        lift, p_in, p_act = y, pr, pa
-    if CS[S_MODE] == MODE_FLOW:
-        if lift > CP[C_LIFT_ON]:
-            CS[S_MODE] = MODE_PRESSURE
-    elif lift < CP[C_LIFT_OFF]:
-        CS[S_MODE] = MODE_FLOW
-    if CS[S_MODE] == MODE_FLOW:
-        out[0], out[3] = n_flow, MODE_FLOW
-        return
-    # ---- pressure mode, eq. 10-11
-    a_in = ac if direction > 0.0 else ar
-    vv = v * direction
-    q_in = a_in * vv if vv > 0.0 else 0.0
-    r = q_in / (CP[C_CDAV] * u_in)
-    p_d = 0.5 * CP[C_RHO] * r * r + p_in
-    q = q_in + CP[C_CGAIN] * (p_d - p_act)
-    if kind == KIND_IMPROVED:
-        # PFCV leak feed-forward: predicted flow of the open discharge port
-        p_l = p_act if CP[C_LEAK_MEAS] > 0.5 else p_d
-        qa, qb = port_flows(PP, y, p_l, p_l)
-        q = q + CP[C_LEAK_GAIN] * (qb if direction > 0.0 else qa)
-    if q < 0.0:
-        q = 0.0
-    out[0] = _rpm(CP, -q if direction > 0.0 else q)
-    out[3] = MODE_PRESSURE
-    out[5] = p_d
+        n = _flow_command(CP, v)
+    out[O_N] = _drive(CP, CS, n, dt)
+    out[O_U1A], out[O_U1B], out[O_MODE] = ua, ub, mode
+    out[O_Y_PRED], out[O_P_DEMAND] = y, p_d
 
 
 def controller_arrays(kind: int, model: Model, params: ControllerParams):
@@ -407,7 +533,7 @@ def controller_arrays(kind: int, model: Model, params: ControllerParams):
     g = geometry_array(model.linkage)
     fb, vl, pm, im = params.feedback, params.valves, params.pressure_mode, params.improved
     ld = model.load
-    CP = np.zeros(NCP)
+    CP = np.full(NCP, np.nan)
     CP[C_KIND] = kind
     CP[C_AC], CP[C_AR] = P[K_AC], P[K_AR]
     CP[C_DISP_RPM] = P[K_DISP] / 60.0          # m^3/s per rpm
@@ -418,27 +544,37 @@ def controller_arrays(kind: int, model: Model, params: ControllerParams):
     CP[C_INERTIA] = ld.inertia + ld.mass * ld.arm ** 2
     CP[C_MGL] = ld.mass * ld.gravity * ld.arm
     CP[C_BJ] = ld.damping
-    CP[C_KP], CP[C_KI], CP[C_KF] = fb.kp, fb.ki, fb.force_gain
+    CP[C_KP], CP[C_KI], CP[C_KF], CP[C_KD] = fb.kp, fb.ki, fb.force_gain, fb.rate_gain
     CP[C_TAU_HP] = fb.force_highpass
     CP[C_USE_LOAD] = 1.0 if fb.load_model > 0.5 else 0.0
     CP[C_SKP], CP[C_SKD] = fb.servo_kp, fb.servo_kd
     CP[C_USE_SERVO] = 1.0 if (fb.servo_kp > 0.0 or fb.servo_kd > 0.0) else 0.0
     CP[C_TAU_W], CP[C_CFF] = fb.rate_lowpass, fb.compression_ff
+    _pack_valves(CP, P, vl)
+    CP[C_CGAIN] = pm.v0_over_k / pm.period
+    CP[C_LIFT_ON], CP[C_LIFT_OFF] = pm.lift_on, pm.lift_off
+    CP[C_PRED_H] = pm.predictor_substep
+    CP[C_PM_OPEN], CP[C_SWITCH_DP] = pm.valve_opening, pm.switch_dp
+    # what the fully open PFCV port passes to tank at the switching pressure
+    CP[C_Q_SWITCH] = orifice_flow(P[K_PCD] * pfcv_area(P, P[K_LX]), pm.switch_dp, P[K_RHO],
+                                  P[K_DPCR])
+    CP[C_SLEW] = params.drive.max_slew
+    CP[C_LEAK_GAIN] = im.leak_gain
+    CP[C_LEAK_MEAS] = 1.0 if im.leak_at_measured > 0.5 else 0.0
+    CP[C_LCFF] = im.load_compression_ff
+    assert not np.isnan(CP).any(), "controller_arrays left a CP slot unset"
+    return CP, P, g
+
+
+def _pack_valves(CP, P, vl: ValveLaw) -> None:
     CP[C_U_IN] = vl.meter_in_opening
     CP[C_IN_SCALE] = (1.0 / (P[K_CDAV] * math.sqrt(2.0 / P[K_RHO] * vl.meter_in_dp))
                       if vl.meter_in_dp > 0.0 else 0.0)
     CP[C_U_MIN] = min(vl.meter_out_min_opening, vl.meter_in_opening)
     CP[C_OUT_SCALE] = 1.0 / (P[K_CDAV] * math.sqrt(2.0 / P[K_RHO] * max(vl.meter_out_dp, 1.0)))
     CP[C_VBAND] = vl.direction_band
-    CP[C_CGAIN] = pm.v0_over_k / pm.period
-    CP[C_LIFT_ON], CP[C_LIFT_OFF] = pm.lift_on, pm.lift_off
-    CP[C_PRED_H] = pm.predictor_substep
-    CP[C_LEAK_GAIN] = im.leak_gain
-    CP[C_LEAK_MEAS] = 1.0 if im.leak_at_measured > 0.5 else 0.0
     CP[C_FSIDE] = 1.0 if vl.force_side > 0.5 else 0.0
     CP[C_FBAND] = vl.force_band
-    CP[C_LCFF] = im.load_compression_ff
-    return CP, P, g
 
 
 # -- controllers ------------------------------------------------------------------
@@ -472,6 +608,8 @@ class FlowControl:
         cs = self.CS
         cs[:] = 0.0
         cs[S_DIR] = 1.0             # +1 extending (cap meter-in), -1 retracting
+        cs[S_DDIR] = 1.0
+        cs[S_ARMED] = 1.0
         cs[S_TH_PREV] = math.nan    # robot additions: finite-difference rate, torque reference
         cs[S_F_REF_PREV] = math.nan
         cs[S_U_IN_NOW] = self.CP[C_U_IN]

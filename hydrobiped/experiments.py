@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .actuation import actuation_stats
 from .bench import static_state
 from .circuit import Circuit, Z_N, Z_PA, Z_PB, Z_PC, Z_PR, Z_TH, Z_Y
 from .controllers import ControllerParams, Demand, load_controller_params, make_controller
@@ -172,7 +173,9 @@ def run_case(case: str | Case, controller: str = "proposed", model: Model | None
                        "interrupted": n_done < int(round(c.duration / dt)) + 1})
     mx, rms = error_stats(t, log.error, c.window)
     run.summary = {"max_err_deg": mx, "rms_err_deg": rms,
-                   "pressure_mode_fraction": float(np.mean(log.mode == 1))}
+                   "pressure_mode_fraction": float(np.mean(log.mode == 1)),
+                   "actuation": actuation_stats(t, log, c.window, model.pfcv.stroke,
+                                                ctrl_model.pump.speed_limit)}
     return run
 
 
@@ -206,24 +209,52 @@ def _loop(n, dt, demand_f, dem, sens, ctrl, plant, z, g, P, cols):
         plant.step(cmd.n_cmd, cmd.valve_1a, cmd.valve_1b, dt)
 
 
-def case_errors(case: str, controllers=CONTROLLER_NAMES, **kw) -> dict:
-    """{controller_max_err_deg, controller_rms_err_deg} for one case."""
+def case_result(runs: dict) -> dict:
+    """{controller_max_err_deg, controller_rms_err_deg, actuation: {controller:
+    {...}}} of one case's runs ({controller: RunLog})."""
     out = {}
-    for name in controllers:
-        r = run_case(case, name, **kw)
+    for name, r in runs.items():
         out[f"{name}_max_err_deg"] = r.summary["max_err_deg"]
         out[f"{name}_rms_err_deg"] = r.summary["rms_err_deg"]
+    out["actuation"] = {name: r.summary["actuation"] for name, r in runs.items()}
     return out
 
 
-def bench_all(cases=tuple(PAPER), **kw) -> dict:
-    """``{"cases": {CASE: {...errors...}}}`` with the paper's figures."""
-    res = {}
+def case_errors(case: str, controllers=CONTROLLER_NAMES, **kw) -> dict:
+    """:func:`case_result` of one case run with every controller."""
+    return case_result({name: run_case(case, name, **kw) for name in controllers})
+
+
+def ideal_pfcv(model: Model) -> Model:
+    """The model with a near-ideal PFCV: a light (10 g), nearly undamped
+    (1 N s/m), frictionless poppet.  It switches within a few ms at any
+    flow, so a run on it shows the error that is not the poppet's."""
+    return model.replace(**{"pfcv.mass": 0.01, "pfcv.viscous": 1.0, "pfcv.friction": 0.0})
+
+
+def bench_all(cases=tuple(PAPER), model: Model | None = None, ctrl_model: Model | None = None,
+              keep_runs: dict | None = None, **kw) -> dict:
+    """``{"cases": {CASE: {...}}, "ideal_pfcv": {CASE: {...}}}``: every
+    controller on every case with the paper's figures, and the baseline on
+    an ideal PFCV (plant and predictor), so the PFCV's share of the baseline
+    error is visible.  ``keep_runs``: a dict that receives the RunLogs."""
+    from .params import load_model
+    model = model or load_model()
+    ctrl_model = ctrl_model or model
+    res, ideal = {}, {}
     for c in cases:
-        e = case_errors(c, **kw)
+        runs = {k: run_case(c, k, model=model, ctrl_model=ctrl_model, **kw)
+                for k in CONTROLLER_NAMES}
+        e = case_result(runs)
         e["paper_baseline_max_err_deg"], e["paper_proposed_max_err_deg"] = PAPER[c]
         res[c] = e
-    return {"cases": res}
+        r = run_case(c, "baseline", model=ideal_pfcv(model), ctrl_model=ideal_pfcv(ctrl_model),
+                     **kw)
+        ideal[c] = {"baseline_max_err_deg": r.summary["max_err_deg"],
+                    "baseline_rms_err_deg": r.summary["rms_err_deg"]}
+        if keep_runs is not None:
+            keep_runs[c] = runs
+    return {"cases": res, "ideal_pfcv": ideal}
 
 
 # -- studies --------------------------------------------------------------------
