@@ -12,6 +12,7 @@ import argparse
 import importlib
 import sys
 
+from .cliargs import OneLineParser
 from .errors import UserError
 
 COMMANDS = {
@@ -30,7 +31,8 @@ def _top_parser() -> argparse.ArgumentParser:
         prog="hydrobiped",
         description="Hydraulic direct-drive biped simulation (pump-controlled "
                     "single-rod cylinder, passive flow compensation valve).",
-        epilog=f"commands:\n{lines}\n\n'hydrobiped COMMAND --help' explains each.",
+        epilog=f"commands:\n{lines}\n\n'hydrobiped COMMAND --help' explains each; "
+               "'hydrobiped --version' prints the version.",
         formatter_class=argparse.RawDescriptionHelpFormatter)
 
 
@@ -41,6 +43,10 @@ def main(argv: list[str] | None = None) -> int:
     if not argv or argv[0] in ("-h", "--help"):
         top.print_help()
         return 0 if argv else 2
+    if argv[0] in ("-V", "--version"):
+        from . import __version__
+        print(f"hydrobiped {__version__}")
+        return 0
     name = argv[0]
     if name not in COMMANDS:
         print(f"hydrobiped: error: unknown command {name!r} "
@@ -55,14 +61,19 @@ def main(argv: list[str] | None = None) -> int:
                   file=sys.stderr)
             return 2
         raise
-    parser = argparse.ArgumentParser(prog=f"hydrobiped {name}", description=desc,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = OneLineParser(prog=f"hydrobiped {name}", description=desc,
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
     mod.add_arguments(parser)
-    args = parser.parse_args(argv[1:])
+    try:
+        args = parser.parse_args(argv[1:])
+    except SystemExit as exc:        # --help (0) or a bad option (2, one line printed)
+        return int(exc.code or 0)
     args.argv = ["hydrobiped", *argv]
     from .params import ModelFileError
     try:
-        return int(mod.run(args) or 0)
+        rc = int(mod.run(args) or 0)
+        sys.stdout.flush()          # a full disk behind stdout fails here, not at exit
+        return rc
     except (UserError, ModelFileError) as exc:
         print(f"hydrobiped: error: {exc}", file=sys.stderr)
         return 2
@@ -70,9 +81,22 @@ def main(argv: list[str] | None = None) -> int:
         print("hydrobiped: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:          # e.g. `hydrobiped ... | head`
-        import os
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        _drop_stdout()
         return 0
+    except OSError as exc:           # e.g. stdout on a full disk
+        _drop_stdout()
+        where = exc.filename or "cannot write the output"
+        print(f"hydrobiped: error: {where}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
+
+
+def _drop_stdout() -> None:
+    """Point stdout at /dev/null so the exit-time flush cannot fail again."""
+    import os
+    try:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
 
 
 if __name__ == "__main__":

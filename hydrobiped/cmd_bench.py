@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import json
 import sys
 
 import numpy as np
 
 from .bench import poppet_switches, simulate, static_state, valves_closed_inputs
+from .cliargs import Progress, count, number, print_json, seed
 from .dataset import write_dataset
 from .params import load_model
 
@@ -41,7 +41,7 @@ def _valves_closed(args) -> int:
                      "joint0_deg": 0.0, "pfcv_y0_mm": 0.0})
     _record(args, _trace_runlog(tr, model, args), "valves-closed")
     if args.json:
-        print(json.dumps({"case": "valves-closed", "switches": rows, **peaks}, indent=2))
+        print_json({"case": "valves-closed", "switches": rows, **peaks})
         return 0
     print(f"valves-closed: {args.duration:.1f} s, pump sine 300->2000 rpm, 0.2->1.0 Hz")
     print(f"{'time s':>8} {'seated':>7} {'after reversal ms':>18}")
@@ -111,8 +111,8 @@ def _tracking(args) -> int:
     model, ctrl_model, params = _models(args)
     names = ex.CONTROLLER_NAMES if args.controller == "all" else (args.controller,)
     res, runs = {}, {}
+    prog = Progress(f"bench {args.case}", len(names), quiet=args.quiet)
     for name in names:
-        print(f"bench {args.case}: {name} ...", file=sys.stderr, flush=True)
         r = ex.run_case(args.case, name, model=model, ctrl_model=ctrl_model, params=params,
                         seed=args.seed, interruptible=True)
         r.meta["argv"] = " ".join(getattr(args, "argv", []))
@@ -121,6 +121,7 @@ def _tracking(args) -> int:
         runs[name] = r
         res[f"{name}_max_err_deg"] = r.summary["max_err_deg"]
         res[f"{name}_rms_err_deg"] = r.summary["rms_err_deg"]
+        prog.advance(name)
         _record(args, r, args.case, name if len(names) > 1 else None)
         if r.meta.get("interrupted"):
             print(f"hydrobiped: interrupted at t = {r.t[-1]:.3f} s; the recording holds "
@@ -138,8 +139,9 @@ def _tracking(args) -> int:
             sidecar={"rig": "reference-bench", "joint0_deg": float(np.degrees(j.theta[0])),
                      "pfcv_y0_mm": float(j.poppet_y[0] * 1e3),
                      "description": f"hydrobiped bench {args.case} ({r.meta['controller']})"})
+    prog.close()
     if args.json:
-        print(json.dumps({"cases": {args.case: res}}, indent=2))
+        print_json({"cases": {args.case: res}})
         return 0
     c = ex.CASES[args.case]
     print(f"{args.case}: {c.description}; error scored over t = {c.window[0]:.2f}..{c.window[1]:.2f} s")
@@ -158,7 +160,7 @@ def _all(args) -> int:
     model, ctrl_model, params = _models(args)
     out = ex.bench_all(model=model, ctrl_model=ctrl_model, params=params, seed=args.seed)
     if args.json:
-        print(json.dumps(out, indent=2))
+        print_json(out)
         return 0
     print(f"{'case':<10} | {'baseline':>8} | {'proposed':>8} | {'improved':>8} | "
           f"{'paper baseline':>14} | {'paper proposed':>14}   (max error, deg)")
@@ -176,9 +178,10 @@ def _tune(args) -> int:
     """Sweep eq. 11's V0/K over the paper's range on sine-0.25."""
     from . import experiments as ex
     model, _, _ = _models(args)
-    out = ex.tune_v0k(model=model, progress=ex.stderr_progress)
+    with Progress("tune-v0k", 12, quiet=args.quiet) as prog:
+        out = ex.tune_v0k(model=model, controller=args.controller, progress=prog.counted)
     if args.json:
-        print(json.dumps(out, indent=2))
+        print_json(out)
         return 0
     print(f"tune-v0k on {out['case']} ({out['controller']}): V0/K mm^3/MPa -> max / rms error deg")
     for c in out["curve"]:
@@ -192,18 +195,21 @@ def _robust(args) -> int:
     """Errors under plant/controller mismatch, seeded samples."""
     from . import experiments as ex
     model, _, _ = _models(args)
-    out = ex.robustness(samples=args.samples, seed=args.seed or 1, model=model,
-                        progress=ex.stderr_progress)
+    names = ex.CONTROLLER_NAMES if args.controller == "all" else (args.controller,)
+    kw = {} if args.seed is None else {"seed": args.seed}    # default: the study's own
+    with Progress("robustness", args.samples, quiet=args.quiet) as prog:
+        out = ex.robustness(samples=args.samples, model=model, controllers=names,
+                            progress=prog.counted, **kw)
     if args.json:
-        print(json.dumps(out, indent=2))
+        print_json(out)
         return 0
     print(f"robustness: {out['samples']} samples, poppet mass/friction and bulk modulus "
           f"x U(0.7, 1.3), pressure noise {out['pressure_noise_mpa']} MPa; max error deg "
           "median / worst")
-    print(f"{'case':<10} | {'baseline':>13} | {'proposed':>13} | {'improved':>13}")
+    print(f"{'case':<10} | " + " | ".join(f"{k:>13}" for k in names))
     for c, e in out["cases"].items():
         cells = [f"{e[k + '_max_err_deg_median']:5.2f} / {e[k + '_max_err_deg_worst']:5.2f}"
-                 for k in ex.CONTROLLER_NAMES]
+                 for k in names]
         print(f"{c:<10} | " + " | ".join(cells))
     return 0
 
@@ -211,30 +217,87 @@ def _robust(args) -> int:
 CASES = {"valves-closed": _valves_closed, "sine-0.25": _tracking, "sine-0.5": _tracking,
          "walking": _tracking, "all": _all, "tune-v0k": _tune, "robustness": _robust}
 
+CASE_HELP = {
+    "valves-closed": "valves 1a/1b closed, pump sine of rising amplitude and frequency "
+                     "(paper Fig. 7): poppet switch times, peak pressures",
+    "sine-0.25": "closed loop, 20 deg sine at 0.25 Hz: max / RMS joint error per controller",
+    "sine-0.5": "closed loop, 20 deg sine at 0.5 Hz",
+    "walking": "closed loop, WABIAN-like hip-pitch pattern, 0.96 s per step",
+    "all": "table of the three closed-loop cases, every controller, with the paper's figures",
+    "tune-v0k": "sweep the pressure mode's V0/K over the paper's range on sine-0.25",
+    "robustness": "errors under plant/controller mismatch (poppet mass, poppet friction, "
+                  "bulk modulus x U(0.7, 1.3)), seeded samples",
+}
+TRACKING = ("sine-0.25", "sine-0.5", "walking")
+# option -> the cases that use it; any other case given the option is an error
+USED_BY = {
+    "--duration": ("valves-closed",),
+    "--samples": ("robustness",),
+    "--seed": TRACKING + ("all", "robustness"),
+    "--controller": TRACKING + ("tune-v0k", "robustness"),
+    "--controller-model": TRACKING + ("all",),
+    "--controller-params": TRACKING + ("all",),
+    "--record": ("valves-closed",) + TRACKING,
+    "--out": ("valves-closed",) + TRACKING,
+}
+
 
 def add_arguments(p):
-    p.add_argument("case", choices=list(CASES) , help="experiment to run")
-    p.add_argument("--model", help="model file (default models/reference_bench.toml)")
+    p.description = ("Experiments on the reference bench (the circuit and pendulum load of "
+                     "models/reference_bench.toml). An option that the chosen case does not "
+                     "use is an error.")
+    p.epilog = "cases:\n" + "\n".join(f"  {k:<14} {v}" for k, v in CASE_HELP.items())
+    p.add_argument("case", choices=list(CASES), metavar="CASE",
+                   help="experiment to run: " + ", ".join(CASES) + " (see below)")
+    p.add_argument("--model", help="plant model file (default models/reference_bench.toml)")
     p.add_argument("--controller-model", help="the controllers' own model file "
-                   "(default: the plant's)")
+                   "(default: the plant's; cases " + ", ".join(USED_BY["--controller-model"]) + ")")
     p.add_argument("--controller-params", help="controller gains file "
-                   "(default models/controller.toml)")
-    p.add_argument("--controller", default="all",
-                   choices=["all", "baseline", "proposed", "improved"],
-                   help="tracking cases: which controller (default all)")
-    p.add_argument("--seed", type=int, default=0, help="sensor-noise seed")
-    p.add_argument("--samples", type=int, default=20, help="robustness: number of samples")
+                   "(default models/controller.toml; cases "
+                   + ", ".join(USED_BY["--controller-params"]) + ")")
+    p.add_argument("--controller", choices=["all", "baseline", "proposed", "improved"],
+                   help="which controller (default all; tune-v0k: proposed, or improved)")
+    p.add_argument("--seed", type=seed, help="sensor-noise seed, >= 0 (default 0; "
+                   "robustness: 1, its samples' seeds are derived from it)")
+    p.add_argument("--samples", type=count(1, 10000, "sample count"),
+                   help="robustness: number of mismatch samples, >= 1 (default 20)")
+    p.add_argument("--duration", type=number(0.1, 600.0, "s"),
+                   help="valves-closed: duration, 0.1..600 s (default 12)")
     p.add_argument("--record", metavar="FILE.rrd",
                    help="Rerun recording of the run (default bench-CASE.rrd; with several "
                         "controllers FILE-CONTROLLER.rrd each). The studies all, tune-v0k and "
                         "robustness are not recorded: record their cases one by one")
     p.add_argument("--no-record", action="store_true", help="do not write a recording")
-    p.add_argument("--out", help="write the run's signals as a dataset CSV (SPEC 3 columns)")
-    p.add_argument("--duration", type=float, default=12.0, help="valves-closed: duration, s")
+    p.add_argument("--out", metavar="DATA.csv",
+                   help="write the run's signals as a dataset (CSV + JSON sidecar)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+
+
+def _resolve(args) -> None:
+    """Reject options the case does not use; fill in the defaults."""
+    from .cliargs import check_not_inputs, check_output, check_suffix, reject_unused
+    from .errors import UserError
+    reject_unused(args, "bench", args.case, USED_BY)
+    if args.case == "tune-v0k" and args.controller in ("all", "baseline"):
+        raise UserError(f"--controller {args.controller}: tune-v0k tunes the pressure mode's "
+                        "V0/K, which only proposed and improved have")
+    check_suffix("--out", args.out, ".csv", "dataset")
+    check_suffix("--record", args.record, ".rrd", "recording")
+    check_output("--out", args.out)
+    check_output("--record", args.record)
+    check_not_inputs({"--out": args.out, "--record": args.record},
+                     {"--model": args.model, "--controller-model": args.controller_model,
+                      "--controller-params": args.controller_params})
+    args.controller = args.controller or ("proposed" if args.case == "tune-v0k" else "all")
+    args.duration = 12.0 if args.duration is None else args.duration
+    args.samples = 20 if args.samples is None else args.samples
+    if args.seed is None and args.case != "robustness":
+        args.seed = 0
 
 
 def run(args) -> int:
+    _resolve(args)
     if not args.no_record and args.case not in ("all", "tune-v0k", "robustness"):
         from . import recording  # noqa: F401  (import rerun before the run, not after)
     return CASES[args.case](args)

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
-from .dataset import write_dataset
+from .cliargs import check_not_inputs, check_output, print_json, seed
+from .dataset import sidecar_path, write_dataset
 from .effects import EFFECT_NAMES, SCENARIOS, get_effect, parse_effect_spec
 from .errors import UserError
 from .params import load_model
@@ -35,7 +37,7 @@ def add_arguments(p):
                         "--effect cylinder_friction=40,200")
     p.add_argument("--noise-mpa", type=float, default=DEFAULT_NOISE_MPA,
                    help=f"pressure noise standard deviation, MPa (default {DEFAULT_NOISE_MPA})")
-    p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
+    p.add_argument("--seed", type=seed, default=0, help="noise seed, >= 0 (default 0)")
     p.add_argument("--duration", type=float, default=12.0, help="s (default 12)")
     p.add_argument("--rate", type=float, default=1000.0, help="sample rate, Hz (default 1000)")
     p.add_argument("--bulk-modulus-scale", type=float, default=1.0,
@@ -43,6 +45,9 @@ def add_arguments(p):
                         "against the nominal model; default 1)")
     p.add_argument("--model", help="model file (default models/reference_bench.toml)")
     p.add_argument("--out", required=True, help="output CSV (sidecar written next to it)")
+    p.add_argument("--json", action="store_true",
+                   help="print what was written (files, samples, scenario, effects, noise, "
+                        "seed) as JSON")
 
 
 def run(args) -> int:
@@ -66,11 +71,21 @@ def run(args) -> int:
                         f"{args.bulk_modulus_scale:g}")
     if not str(args.out).endswith(".csv"):
         raise UserError(f"--out {args.out}: the dataset file name must end in .csv")
+    check_output("--out", args.out)
+    check_not_inputs({"--out": args.out, "--out sidecar": sidecar_path(Path(args.out))},
+                     {"--model": args.model})
     model = load_model(args.model)
     cols, side, _ = make_dataset(model, args.scenario, effects, args.noise_mpa, args.seed,
                                  args.duration, 1.0 / args.rate, args.bulk_modulus_scale,
                                  args.out)
+    _check_plausible(args, cols, model)
     write_dataset(args.out, cols, side)
+    if args.json:
+        print_json({"out": str(args.out), "sidecar": str(sidecar_path(Path(args.out))),
+                    "samples": len(cols["time_s"]), "duration_s": args.duration,
+                    "scenario": args.scenario, "effects": effects,
+                    "noise_mpa": args.noise_mpa, "seed": args.seed})
+        return 0
     eff = ", ".join(f"{k}(" + ", ".join(f"{n}={v:g}" for n, v in d.items()) + ")"
                     for k, d in effects.items()) or "none"
     print(f"wrote {args.out} ({len(cols['time_s'])} samples, {args.duration:g} s, "
@@ -78,3 +93,16 @@ def run(args) -> int:
           f"seed {args.seed})")
     sys.stdout.flush()
     return 0
+
+
+def _check_plausible(args, cols, model) -> None:
+    """The data must pass the checks replay and diagnose apply when reading it
+    (e.g. a large --noise-mpa can push pressures past the relief margin)."""
+    from .plausible import first_violation, limits_of
+    bad = first_violation(cols, limits_of(model))
+    if bad is not None:
+        c, k, v, lo, hi = bad
+        raise UserError(f"--out {args.out}: not written: the generated column {c!r} reaches "
+                        f"{v:g} at sample {k} (t = {cols['time_s'][k]:g} s), outside the "
+                        f"plausible {lo:.4g}..{hi:.4g} that reading a dataset checks; "
+                        f"lower --noise-mpa ({args.noise_mpa:g}) or the effects")

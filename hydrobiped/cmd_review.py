@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 
-from .runlog import json_clean
+from .cliargs import print_json
 
 HELP = "summarise a Rerun .rrd recording"
 
@@ -30,7 +29,7 @@ def run(args) -> int:
     from .review import summarize_recording
     s = summarize_recording(args.file, allow_incomplete=args.partial)
     if args.json:
-        print(json.dumps(json_clean(s), indent=2))
+        print_json(s)
         return 0
     w = s["window_s"]
     print(f"{args.file}: {s['kind']} run, {s['duration_s']:.3f} s, {s['samples']} samples, "

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import json
 import math
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
+from .cliargs import Progress, check_not_inputs, check_suffix, print_json, reject_unused, seed
 from .errors import UserError
 
 HELP = "walk the biped in MuJoCo with hydraulic hip-pitch joints"
@@ -24,8 +23,8 @@ def add_arguments(p):
         "through the four-bar linkage; all other joints are electric position servos. "
         "The run is recorded to a Rerun .rrd file (headless).")
     p.add_argument("--steps", type=int, default=20, help="number of steps (default 20)")
-    p.add_argument("--controller", choices=CONTROLLER_NAMES, default="proposed",
-                   help="hip-pitch controller (default proposed)")
+    p.add_argument("--controller", choices=CONTROLLER_NAMES,
+                   help="hip-pitch controller (default proposed; hydraulic hips only)")
     p.add_argument("--hips", choices=("hydraulic", "servo"), default="hydraulic",
                    help="hip-pitch actuation (servo: electric position servo, for comparison)")
     p.add_argument("--step-length", type=float, default=0.25, help="m (default 0.25)")
@@ -38,11 +37,19 @@ def add_arguments(p):
                    help="Rerun recording to write (default walk.rrd; '' for none)")
     p.add_argument("--no-record", action="store_true", help="do not record")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
-    p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default 0)")
+    p.add_argument("--seed", type=seed, default=0,
+                   help="seed of the sensor noise and the initial-pose perturbation, >= 0 "
+                        "(default 0)")
     p.add_argument("--quiet", action="store_true", help="no progress output")
 
 
+# options that only the hydraulic hips use
+USED_BY = {o: ("hydraulic",) for o in ("--controller", "--controller-params", "--model")}
+
+
 def _check(args):
+    reject_unused(args, "walk --hips", args.hips, USED_BY)
+    args.controller = args.controller or "proposed"
     if args.steps < 1 or args.steps > 200:
         raise UserError(f"--steps must be between 1 and 200, got {args.steps}")
     if not (0.0 <= args.step_length <= 0.5):
@@ -52,6 +59,9 @@ def _check(args):
     rec = None if args.no_record or not args.record else Path(args.record)
     if rec is not None and not rec.parent.resolve().is_dir():
         raise UserError(f"--record {rec}: directory {rec.parent} does not exist")
+    check_suffix("--record", rec, ".rrd", "recording")
+    check_not_inputs({"--record": rec}, {"--model": args.model,
+                                         "--controller-params": args.controller_params})
     return rec
 
 
@@ -131,26 +141,22 @@ def run(args) -> int:
                              n_steps=int(args.steps * args.step_time * 1000) + 4000)
     else:
         hips = wk.ServoHipActuator()
-    t_wall = time.perf_counter()
-    last = [-1.0]
+    prog = Progress(f"walk [{args.hips}/{args.controller}]", 100.0, quiet=args.quiet,
+                    unit="%")
 
     def progress(frac):
-        if args.quiet:
-            return
-        if frac >= 1.0 or frac - last[0] >= 0.05:
-            last[0] = frac
-            el = time.perf_counter() - t_wall
-            print(f"\rwalk [{args.hips}/{args.controller}] {100 * frac:5.1f}%  "
-                  f"{el:6.1f} s", end="" if frac < 1.0 else "\n", file=sys.stderr, flush=True)
+        prog.update(100.0 * frac)
 
     if rec_path is not None:
         from . import recording  # noqa: F401  (import rerun before the run, not after)
     res = wk.run_walk(steps=args.steps, step_length=args.step_length,
                       step_time=args.step_time, hip_actuator=hips, seed=args.seed,
                       progress=progress)    # Ctrl-C: returns the partial walk
+    prog.close()
     interrupted = bool(getattr(res, "interrupted", False))
     summary = walk_summary(res, args.controller, args.hips)
     summary["interrupted"] = interrupted
+    rec_info = None
     if rec_path is not None:
         from . import __version__
         from .errors import defer_sigint
@@ -165,11 +171,14 @@ def run(args) -> int:
         runlog = build_runlog(res, hips, summary, meta, _score_start(res))
         with defer_sigint():
             info = record_run(runlog, rec_path)
-        summary["recording"] = {"path": str(rec_path), "bytes": int(info.get("bytes", 0))}
-    if args.json:
-        print(json.dumps(summary, indent=2, default=_json_default))
+        rec_info = {"path": str(rec_path), "bytes": int(info.get("bytes", 0))}
+    if args.json:      # the same with and without a recording: its size goes to stderr
+        print_json(summary)
+        if rec_info is not None:
+            print(f"recorded {rec_info['path']} ({rec_info['bytes'] / 1e6:.1f} MB)",
+                  file=sys.stderr)
     else:
-        _print_table(summary)
+        _print_table(dict(summary, **({"recording": rec_info} if rec_info else {})))
     if interrupted:
         print(f"hydrobiped: interrupted at t = {summary['sim_time_s']:.3f} s"
               + ("; the recording holds what ran" if rec_path is not None else ""),
@@ -189,12 +198,6 @@ def _score_start(res) -> float:
     """Start of the walk's error-scoring window (the first step's start)."""
     from .gait import GaitParams
     return float(getattr(res, "score_start_s", GaitParams().start_time))
-
-
-def _json_default(v):
-    if isinstance(v, (np.floating, np.integer)):
-        return v.item()
-    raise TypeError(type(v))
 
 
 def _print_table(s: dict) -> None:

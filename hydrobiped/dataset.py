@@ -7,22 +7,23 @@ are kept and ignored.
 
 Validation (each failure raises :class:`DataError` with one line naming the
 file, and the row or column): missing required column, empty file, a cell
-that is not a number, NaN/inf, non-increasing time, pressures that look like
-bar or Pa (|p| above 100 "MPa" in any pressure column), valve openings far
-outside 0..1, an unknown ``rig``, a bad sidecar.
+that is not a number, NaN/inf, non-increasing time, valve openings far
+outside 0..1, an unknown ``rig``, a bad sidecar, and channels the model's
+circuit cannot reach (pressures, joint angles, pump speeds; the error names
+the likely unit mistake, see :mod:`hydrobiped.plausible`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from .errors import UserError, atomic_output
+from .errors import UserError, atomic_path
 
 __all__ = ["DataError", "Dataset", "read_dataset", "write_dataset", "REQUIRED",
            "OPTIONAL", "PRESSURE_COLUMNS", "KNOWN_RIGS"]
@@ -33,9 +34,6 @@ OPTIONAL = ("valve_1a_cmd", "valve_1b_cmd", "p_cap_mpa", "p_rod_mpa", "joint_deg
 PRESSURE_COLUMNS = ("p_a_mpa", "p_b_mpa", "p_cap_mpa", "p_rod_mpa")
 KNOWN_RIGS = ("reference-bench",)
 SIDECAR_NUMBERS = ("load_mass_kg", "load_arm_m", "oil_temp_c", "joint0_deg", "pfcv_y0_mm")
-# Pressures on the reference circuit stay below the 21 MPa pump relief plus
-# override; a column above this is in bar (x10) or Pa (x1e6).
-PRESSURE_LIMIT_MPA = 100.0
 
 
 class DataError(UserError):
@@ -90,6 +88,7 @@ def sidecar_path(csv_path: Path) -> Path:
 
 
 def _read_sidecar(path: Path) -> dict:
+    import json
     sp = sidecar_path(path)
     if not sp.exists():
         return {}
@@ -113,8 +112,10 @@ def _read_sidecar(path: Path) -> dict:
     return data
 
 
-def read_dataset(path: str | Path) -> Dataset:
-    """Read and validate a dataset (CSV + optional sidecar)."""
+def read_dataset(path: str | Path, model=None) -> Dataset:
+    """Read and validate a dataset (CSV + optional sidecar).  ``model``: the
+    model whose circuit the data must be plausible on (default: the default
+    model file)."""
     p = Path(path)
     try:
         with open(p, newline="", encoding="utf-8") as fh:
@@ -123,6 +124,32 @@ def read_dataset(path: str | Path) -> Dataset:
         raise DataError(f"{p}: cannot read dataset ({exc.strerror})") from None
     except UnicodeDecodeError:
         raise DataError(f"{p}: not a text CSV file") from None
+    header, known = _header(p, rows)
+    cols = _columns(p, rows, header, known)
+    _check_time(p, cols["time_s"])
+    for c in ("valve_1a_cmd", "valve_1b_cmd"):
+        if c in cols and (cols[c].min() < -0.5 or cols[c].max() > 1.5):
+            raise DataError(f"{p}: column {c!r} must be an opening 0..1 "
+                            f"(found {cols[c].min():g}..{cols[c].max():g})")
+    side = _read_sidecar(p)
+    _check_plausible(p, cols, side, model)
+    extra = tuple(c for c in header if c not in known)
+    return Dataset(p, cols, side, extra)
+
+
+def _check_plausible(p: Path, cols: dict, side: dict, model) -> None:
+    from .params import load_model
+    from .plausible import check_columns, limits_of
+    lim = limits_of(model if model is not None else load_model())
+    check_columns(str(p), cols, lim)
+    j0 = side.get("joint0_deg")
+    if j0 is not None and not lim.theta_min <= j0 <= lim.theta_max:
+        raise DataError(f"{sidecar_path(p)}: joint0_deg = {j0:g} deg is outside the "
+                        f"linkage's working range plus margin ({lim.theta_min:g}.."
+                        f"{lim.theta_max:g} deg)")
+
+
+def _header(p: Path, rows: list) -> tuple[list[str], list[str]]:
     if not rows or not any(c.strip() for c in rows[0]):
         raise DataError(f"{p}: empty file (no header row)")
     header = [c.strip() for c in rows[0]]
@@ -133,10 +160,13 @@ def read_dataset(path: str | Path) -> Dataset:
     if missing:
         raise DataError(f"{p}: missing required column {missing[0]!r} "
                         f"(required: {', '.join(REQUIRED)})")
+    return header, [c for c in header if c in REQUIRED or c in OPTIONAL]
+
+
+def _columns(p: Path, rows: list, header: list[str], known: list[str]) -> dict:
     body = [r for r in rows[1:] if any(c.strip() for c in r)]
     if len(body) < 2:
         raise DataError(f"{p}: needs at least 2 data rows, found {len(body)}")
-    known = [c for c in header if c in REQUIRED or c in OPTIONAL]
     idx = {c: header.index(c) for c in known}
     data = np.empty((len(body), len(known)))
     for i, r in enumerate(body):
@@ -153,40 +183,37 @@ def read_dataset(path: str | Path) -> Dataset:
             if not math.isfinite(v):
                 raise DataError(f"{p}: line {line}, column {c!r}: {cell} (NaN or infinite)")
             data[i, j] = v
-    cols = {c: data[:, j].copy() for j, c in enumerate(known)}
-    t = cols["time_s"]
+    return {c: data[:, j].copy() for j, c in enumerate(known)}
+
+
+def _check_time(p: Path, t: np.ndarray) -> None:
     dt = np.diff(t)
     bad = np.flatnonzero(dt <= 0)
     if bad.size:
         k = int(bad[0])
         raise DataError(f"{p}: line {k + 3}: time_s not strictly increasing "
                         f"({t[k]!r} then {t[k + 1]!r})")
-    for c in PRESSURE_COLUMNS:
-        if c in cols:
-            peak = float(np.max(np.abs(cols[c])))
-            if peak > PRESSURE_LIMIT_MPA:
-                unit = "Pa" if peak > 1e4 else "bar"
-                raise DataError(f"{p}: column {c!r} peaks at {peak:g}: looks like {unit}, "
-                                "not MPa")
-    for c in ("valve_1a_cmd", "valve_1b_cmd"):
-        if c in cols and (cols[c].min() < -0.5 or cols[c].max() > 1.5):
-            raise DataError(f"{p}: column {c!r} must be an opening 0..1 "
-                            f"(found {cols[c].min():g}..{cols[c].max():g})")
-    side = _read_sidecar(p)
-    extra = tuple(c for c in header if c not in known)
-    return Dataset(p, cols, side, extra)
 
 
 def write_dataset(path: str | Path, columns: dict[str, np.ndarray], sidecar: dict | None = None,
                   fmt: str = "%.9g") -> None:
-    """Write CSV (+ sidecar when given) atomically; columns in the given order."""
+    """Write CSV (+ sidecar when given), columns in the given order.  Both
+    files are written to temporary files first and renamed only when both are
+    complete; any write error is a :class:`UserError` naming the CSV."""
+    from .cliargs import json_text
     p = Path(path)
     names = list(columns)
     arr = np.column_stack([np.asarray(columns[c], dtype=float) for c in names])
-    if sidecar is not None:
-        with atomic_output(sidecar_path(p)) as fh:
-            json.dump(sidecar, fh, indent=2, sort_keys=True)
-            fh.write("\n")
-    with atomic_output(p) as fh:
-        fh.write(",".join(names) + "\n")
-        np.savetxt(fh, arr, delimiter=",", fmt=fmt)
+    if sidecar is not None and p.exists() and not p.is_file():
+        raise UserError(f"{p}: a dataset with a sidecar must be a regular file")
+    with contextlib.ExitStack() as stack:
+        csv_tmp = stack.enter_context(atomic_path(p))
+        side_tmp = None
+        if sidecar is not None:
+            side_tmp = stack.enter_context(atomic_path(sidecar_path(p)))
+        with open(csv_tmp, "w", encoding="utf-8", newline="") as fh:
+            fh.write(",".join(names) + "\n")
+            np.savetxt(fh, arr, delimiter=",", fmt=fmt)
+        if side_tmp is not None:
+            with open(side_tmp, "w", encoding="utf-8", newline="") as fh:
+                fh.write(json_text(sidecar, sort_keys=True) + "\n")
