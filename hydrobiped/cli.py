@@ -44,9 +44,7 @@ def main(argv: list[str] | None = None) -> int:
         top.print_help()
         return 0 if argv else 2
     if argv[0] in ("-V", "--version"):
-        from . import __version__
-        print(f"hydrobiped {__version__}")
-        return 0
+        return _run(lambda: print(f"hydrobiped {_version()}"))
     name = argv[0]
     if name not in COMMANDS:
         print(f"hydrobiped: error: unknown command {name!r} "
@@ -69,9 +67,20 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as exc:        # --help (0) or a bad option (2, one line printed)
         return int(exc.code or 0)
     args.argv = ["hydrobiped", *argv]
+    return _run(lambda: mod.run(args))
+
+
+def _version() -> str:
+    from . import __version__
+    return __version__
+
+
+def _run(fn) -> int:
+    """Call ``fn`` (a command), turning user errors into the one-line message
+    and exit code 2."""
     from .params import ModelFileError
     try:
-        rc = int(mod.run(args) or 0)
+        rc = int(fn() or 0)
         sys.stdout.flush()          # a full disk behind stdout fails here, not at exit
         return rc
     except (UserError, ModelFileError) as exc:

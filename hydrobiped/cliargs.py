@@ -162,13 +162,13 @@ class Progress:
         self._bar = None
         if not quiet and _isatty(self.stream):
             from tqdm import tqdm
-            self._bar = tqdm(total=total, desc=label, unit=unit, file=self.stream,
+            self._bar = tqdm(total=int(round(total)), desc=label, unit=unit, file=self.stream,
                              leave=True, dynamic_ncols=True)
 
     def update(self, done: float, note: str = "") -> None:
         done = min(max(float(done), self.done), self.total)
         if self._bar is not None:
-            self._bar.update(done - self.done)
+            self._bar.update(int(round(done)) - self._bar.n)    # whole units on the bar
             if note:
                 self._bar.set_postfix_str(note, refresh=True)
         elif not self.quiet and self.total > 0:
@@ -188,7 +188,7 @@ class Progress:
         if m and int(m.group(2)) > 0 and float(m.group(2)) != self.total:
             self.total = float(m.group(2))
             if self._bar is not None:
-                self._bar.total = self.total
+                self._bar.total = int(self.total)
         self.update(float(m.group(1)) if m else self.done + 1.0, msg)
 
     def close(self) -> None:
