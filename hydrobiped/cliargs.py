@@ -11,7 +11,7 @@ Conventions every command follows (README "Commands"):
   per 10 % in a log (not a TTY), nothing with ``--quiet`` (:class:`Progress`).
 
 Only the standard library is imported at module level, so ``hydrobiped
---help`` stays instant; tqdm and numpy are imported when needed.
+--help`` stays instant; tqdm is imported when a bar is shown.
 """
 
 from __future__ import annotations
@@ -27,7 +27,8 @@ from pathlib import Path
 from .errors import UserError
 
 __all__ = ["OneLineParser", "seed", "count", "number", "json_text", "print_json",
-           "Progress", "reject_unused", "check_output", "check_suffix", "check_not_inputs", "SEED_MAX"]
+           "Progress", "reject_unused", "check_output", "check_suffix", "check_not_inputs",
+           "SEED_MAX"]
 
 SEED_MAX = 2 ** 32 - 1
 

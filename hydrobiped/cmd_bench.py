@@ -121,7 +121,7 @@ def _tracking(args) -> int:
         runs[name] = r
         res[f"{name}_max_err_deg"] = r.summary["max_err_deg"]
         res[f"{name}_rms_err_deg"] = r.summary["rms_err_deg"]
-        prog.advance(name)
+        prog.advance(f"{name} done")
         _record(args, r, args.case, name if len(names) > 1 else None)
         if r.meta.get("interrupted"):
             print(f"hydrobiped: interrupted at t = {r.t[-1]:.3f} s; the recording holds "

@@ -394,13 +394,16 @@ def test_bench_valves_closed_deterministic_and_record_independent(tmp_path, monk
     monkeypatch.chdir(tmp_path)
     base = ["bench", "valves-closed", "--duration", "1", "--json"]
     a = _run(capsys, base + ["--out", "a.csv", "--no-record"])
-    b = _run(capsys, base + ["--out", "b.csv", "--no-record"])
+    b = _run(capsys, base + ["--out", "b.csv", "--record", "b.rrd"])
     c = _run(capsys, base + ["--out", "c.csv", "--record", "c.rrd"])
     assert a == b == c
     _strict(a)
     assert _digest("a.csv", "a.json") == _digest("b.csv", "b.json") == _digest("c.csv",
                                                                                 "c.json")
-    assert Path("c.rrd").exists() and not Path("bench-valves-closed.rrd").exists()
+    assert not Path("bench-valves-closed.rrd").exists()
+    # two recordings of the same run: their bytes differ (Rerun's ids), what they hold not
+    assert _run(capsys, ["review", "b.rrd", "--json"]) == _run(capsys, ["review", "c.rrd",
+                                                                        "--json"])
 
 
 def test_bench_tracking_and_review_deterministic(tmp_path, monkeypatch, capsys):

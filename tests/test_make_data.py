@@ -98,7 +98,8 @@ def test_bad_effect_option_is_one_line_error(tmp_path, capsys, spec, words):
     assert not out.exists()
 
 
-def test_bad_scenario_is_usage_error(tmp_path):
-    with pytest.raises(SystemExit) as exc:
-        run_cli("make-data", "--scenario", "walk", "--out", str(tmp_path / "d.csv"))
-    assert exc.value.code == 2
+def test_bad_scenario_is_usage_error(tmp_path, capsys):
+    assert run_cli("make-data", "--scenario", "walk", "--out", str(tmp_path / "d.csv")) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("hydrobiped: error:") and "invalid choice: 'walk'" in err
+    assert err.count("\n") == 1
