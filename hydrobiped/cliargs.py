@@ -222,7 +222,8 @@ def reject_unused(args, command: str, choice: str, used_by: dict[str, tuple[str,
 
 def check_output(option: str, path) -> None:
     """UserError now, before a long run, when ``path`` cannot be an output
-    file: its directory is missing or it is a directory."""
+    file: its directory is missing or not writable, or it is a directory.
+    (The write itself still turns any later failure into a UserError.)"""
     if not path:
         return
     p = Path(path)
@@ -231,6 +232,8 @@ def check_output(option: str, path) -> None:
         raise UserError(f"{option} {p}: output directory {d} does not exist")
     if p.is_dir():
         raise UserError(f"{option} {p}: is a directory, not an output file")
+    if not os.access(d, os.W_OK | os.X_OK):
+        raise UserError(f"{option} {p}: output directory {d} is not writable")
 
 
 def check_suffix(option: str, path, suffix: str, what: str) -> None:

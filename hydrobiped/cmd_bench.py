@@ -285,7 +285,8 @@ def _resolve(args) -> None:
     check_suffix("--out", args.out, ".csv", "dataset")
     check_suffix("--record", args.record, ".rrd", "recording")
     check_output("--out", args.out)
-    check_output("--record", args.record)
+    if args.case in USED_BY["--record"]:
+        check_output("--record", _record_path(args, args.case))
     check_not_inputs({"--out": args.out, "--record": args.record},
                      {"--model": args.model, "--controller-model": args.controller_model,
                       "--controller-params": args.controller_params})

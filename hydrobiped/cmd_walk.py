@@ -8,7 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .cliargs import Progress, check_not_inputs, check_suffix, print_json, reject_unused, seed
+from .cliargs import (Progress, check_not_inputs, check_output, check_suffix, print_json,
+                      reject_unused, seed)
 from .errors import UserError
 
 HELP = "walk the biped in MuJoCo with hydraulic hip-pitch joints"
@@ -60,6 +61,7 @@ def _check(args):
     if rec is not None and not rec.parent.resolve().is_dir():
         raise UserError(f"--record {rec}: directory {rec.parent} does not exist")
     check_suffix("--record", rec, ".rrd", "recording")
+    check_output("--record", rec)
     check_not_inputs({"--record": rec}, {"--model": args.model,
                                          "--controller-params": args.controller_params})
     return rec

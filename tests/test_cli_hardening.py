@@ -325,11 +325,11 @@ def test_read_only_output_directory(tmp_path, capsys, dataset):
     ro = _read_only_dir(tmp_path)
     try:
         assert main(["replay", str(dataset), "--out", str(ro / "x.csv")]) == 2
-        _one_line_error(capsys, "cannot write")
+        _one_line_error(capsys, "writ")    # "is not writable" or "cannot write"
         assert not (ro / "x.csv").exists()
         assert main(["make-data", "--scenario", "valves-closed", "--duration", "0.2",
                      "--out", str(ro / "m.csv")]) == 2
-        _one_line_error(capsys, "cannot write")
+        _one_line_error(capsys, "writ")    # "is not writable" or "cannot write"
         assert not (ro / "m.csv").exists() and not (ro / "m.json").exists()
     finally:
         (tmp_path / "ro").chmod(0o755)

@@ -174,7 +174,7 @@ def test_json_cli_and_write_model(tmp_path, capsys):
 
 @pytest.mark.parametrize("mutate, words", [
     (lambda c: c.pop("p_b_mpa"), "missing required column"),
-    (lambda c: c.__setitem__("p_a_mpa", c["p_a_mpa"] * 10 + 200), "looks like bar"),
+    (lambda c: c.__setitem__("p_a_mpa", c["p_a_mpa"] * 10), "looks like bar"),
     (lambda c: c["time_s"].__setitem__(5, c["time_s"][4]), "not strictly increasing"),
 ])
 def test_bad_data_is_a_clear_error(tmp_path, capsys, mutate, words):
