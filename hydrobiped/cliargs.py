@@ -79,13 +79,14 @@ def number(lo: float = -math.inf, hi: float = math.inf, unit: str = "",
     """Type function: a finite float in ``[lo, hi]`` (``(lo, hi]`` with
     ``lo_open``); ``unit`` is named in the error."""
     u = f" {unit}" if unit else ""
+    in_unit = f" ({unit})" if unit else ""
 
     def parse(text: str) -> float:
         try:
             v = float(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"must be a number{' (' + unit + ')' if unit else ''}, "
-                                             f"got {text!r}") from None
+            raise argparse.ArgumentTypeError(f"must be a number{in_unit}, got {text!r}") \
+                from None
         low_bad = v <= lo if lo_open else v < lo
         if not math.isfinite(v) or low_bad or v > hi:
             raise argparse.ArgumentTypeError(f"must be {_range_text(lo, hi, lo_open)}{u}, "

@@ -250,8 +250,8 @@ def add_arguments(p):
     p.add_argument("case", choices=list(CASES), metavar="CASE",
                    help="experiment to run: " + ", ".join(CASES) + " (see below)")
     p.add_argument("--model", help="plant model file (default models/reference_bench.toml)")
-    p.add_argument("--controller-model", help="the controllers' own model file "
-                   "(default: the plant's; cases " + ", ".join(USED_BY["--controller-model"]) + ")")
+    p.add_argument("--controller-model", help="the controllers' own model file (default: "
+                   "the plant's; cases " + ", ".join(USED_BY["--controller-model"]) + ")")
     p.add_argument("--controller-params", help="controller gains file "
                    "(default models/controller.toml; cases "
                    + ", ".join(USED_BY["--controller-params"]) + ")")
@@ -287,7 +287,8 @@ def _resolve(args) -> None:
     check_output("--out", args.out)
     if args.case in USED_BY["--record"]:
         check_output("--record", _record_path(args, args.case))
-    check_not_inputs({"--out": args.out, "--record": args.record},
+    side = str(args.out)[:-4] + ".json" if args.out else None
+    check_not_inputs({"--out": args.out, "--out sidecar": side, "--record": args.record},
                      {"--model": args.model, "--controller-model": args.controller_model,
                       "--controller-params": args.controller_params})
     args.controller = args.controller or ("proposed" if args.case == "tune-v0k" else "all")
