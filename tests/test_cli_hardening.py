@@ -2,7 +2,7 @@
 data plausibility, output files, determinism of every command but diagnose.
 
 Runs are kept short (bench valves-closed 1 s, one controller on sine-0.25,
-walk of one step) and in-process; only the --version-to-/dev/full check
+walks of two steps) and in-process; only the --version-to-/dev/full check
 starts a subprocess.
 """
 
@@ -446,13 +446,13 @@ WALL_CLOCK = ("wall_time_s", "realtime_factor")
 
 
 def test_walk_deterministic_and_record_independent(tmp_path, monkeypatch, capsys):
-    """Two walks of one step, one recorded: the same JSON but for the
+    """Two walks of two steps, one recorded: the same JSON but for the
     wall-clock fields."""
     monkeypatch.chdir(tmp_path)
-    a = _strict(_run(capsys, ["walk", "--steps", "1", "--json", "--quiet", "--no-record"]))
-    b = _strict(_run(capsys, ["walk", "--steps", "1", "--json", "--quiet", "--record",
+    a = _strict(_run(capsys, ["walk", "--steps", "2", "--json", "--quiet", "--no-record"]))
+    b = _strict(_run(capsys, ["walk", "--steps", "2", "--json", "--quiet", "--record",
                               "w.rrd"]))
     assert Path("w.rrd").exists() and "recording" not in b
     for k in WALL_CLOCK:
         assert a.pop(k) > 0 and b.pop(k) > 0
-    assert a == b and a["steps_completed"] == 1
+    assert a == b and a["steps_completed"] == 2
