@@ -257,6 +257,46 @@ def bench_all(cases=tuple(PAPER), model: Model | None = None, ctrl_model: Model 
     return {"cases": res, "ideal_pfcv": ideal}
 
 
+# -- outer-loop damping ------------------------------------------------------------
+
+# (from, step), deg: steps towards the side whose discharge port is already
+# seated (at +10 deg the rod side holds the load and port A, which a retraction
+# discharges through, is closed; mirrored at -10 deg), so that the first peak
+# is the outer loop's and not a PFCV transit's
+STEP_POINTS = ((10.0, 2.0), (-10.0, -2.0))
+
+
+def step_case(theta0_deg: float, step_deg: float, hold: float = 1.0, after: float = 2.0) -> Case:
+    """A demand that holds ``theta0`` for ``hold`` s, then steps by ``step``."""
+    a0, a1 = math.radians(theta0_deg), math.radians(theta0_deg + step_deg)
+    return Case(f"step {theta0_deg:+g}{step_deg:+g} deg",
+                lambda t: ((a0 if t < hold else a1), 0.0, 0.0), hold, int(after / hold),
+                f"step of {step_deg:+g} deg from {theta0_deg:+g} deg")
+
+
+def overshoot_damping(overshoot: float) -> float:
+    """Damping ratio of the second-order system with this fractional overshoot
+    (1 for none)."""
+    if overshoot <= 1e-6:
+        return 1.0
+    ln = math.log(overshoot)
+    return -ln / math.sqrt(math.pi ** 2 + ln * ln)
+
+
+def step_damping(controller: str = "baseline", points=STEP_POINTS, **kw) -> dict:
+    """Overshoot and its damping ratio of the closed loop's step responses
+    (``points``: (from, step) in deg); ``zeta`` is the least over the steps."""
+    steps = []
+    for th0, dth in points:
+        c = step_case(th0, dth)
+        r = run_case(c, controller, **kw)
+        th = np.degrees(r.joints["hip"].theta[r.t >= c.period])
+        over = float(np.max((th - th0 - dth) / dth))
+        steps.append({"from_deg": th0, "step_deg": dth, "overshoot": max(over, 0.0),
+                      "zeta": overshoot_damping(over)})
+    return {"zeta": min(s["zeta"] for s in steps), "steps": steps}
+
+
 # -- studies --------------------------------------------------------------------
 
 V0K_RANGE = (56.8, 160.9)   # mm^3/MPa, the paper's a-priori range
