@@ -274,13 +274,15 @@ class MjScene:
             used.add(nm)
             names.append(nm)
         self.body_names = names
-        # bodies that move: every body but the world (0) carrying a geom
+        # bodies that move: every body but the world (0) carrying a drawn geom
         has_geom = np.zeros(m.nbody, bool)
-        has_geom[m.geom_bodyid] = True
+        has_geom[m.geom_bodyid[m.geom_group <= 2]] = True
         self.moving = [b for b in range(1, m.nbody) if has_geom[b]]
 
     def log_static(self, rec) -> list[str]:
-        """Log every geom once (static) under its body; returns skipped notes."""
+        """Log every drawn geom once (static) under its body; returns skipped
+        notes.  Drawn: geom groups 0-2, what MuJoCo's viewer shows by default
+        (collision-only geoms sit in group 3 by the Menagerie convention)."""
         import rerun as rr
         mj = self.mujoco
         m = self.m
@@ -288,6 +290,8 @@ class MjScene:
         solid = rr.components.FillMode.Solid
         used: dict[int, set] = {}
         for g in range(m.ngeom):
+            if m.geom_group[g] > 2:
+                continue
             gtype = int(m.geom_type[g])
             size = m.geom_size[g].astype(np.float64)
             matid = int(m.geom_matid[g])

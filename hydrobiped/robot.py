@@ -1,6 +1,7 @@
-"""The WABIAN-2R-like biped: one MJCF file (``models/wabian.xml``) loaded into
-MuJoCo and into Pinocchio, with name-based accessors and configuration
-conversions between the two.
+"""The WABIAN-2R-like biped: the robot's MJCF (``models/wabian.xml``) loaded
+into Pinocchio, and the scene that includes it (``models/scene.xml``: floor,
+light, sky) loaded into MuJoCo, with name-based accessors and configuration
+conversions between the two.  Both see the same joints, bodies and sites.
 
 Mass table, segment lengths and joint sign conventions are documented at the
 top of ``models/wabian.xml`` (scaled from example-robot-data's ``human``
@@ -29,7 +30,10 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-MODEL_PATH = Path(__file__).resolve().parent.parent / "models" / "wabian.xml"
+MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+MODEL_PATH = MODELS_DIR / "wabian.xml"    # the robot alone (Pinocchio, drawing)
+SCENE_PATH = MODELS_DIR / "scene.xml"     # robot + floor (MuJoCo simulation)
+HOME_KEY = "home"                         # keyframe: standing, soles on the floor
 
 SIDES = ("left", "right")
 LEG_JOINTS = ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ankle_pitch",
@@ -94,12 +98,13 @@ def qvel_pin_to_mj(q: np.ndarray, v: np.ndarray) -> np.ndarray:
 class Robot:
     """MuJoCo and Pinocchio models of the same MJCF, plus name look-ups."""
 
-    path: Path
-    mj_model: mujoco.MjModel
+    path: Path                 # the robot file (Pinocchio)
+    mj_model: mujoco.MjModel   # built from ``scene_path``
     pin_model: pin.Model
     pin_data: pin.Data = field(repr=False)
     qpos_adr: dict[str, int] = field(default_factory=dict)   # MuJoCo qpos address
     qvel_adr: dict[str, int] = field(default_factory=dict)   # MuJoCo qvel address
+    scene_path: Path | None = None
 
     # ---- name based accessors -------------------------------------------
     def joint_qpos(self, name: str) -> int:
@@ -143,16 +148,32 @@ class Robot:
         qpos[3] = 1.0
         return qpos
 
+    def home_qpos(self) -> np.ndarray:
+        """MuJoCo qpos of the ``home`` keyframe (standing, soles on the floor)."""
+        return self.mj_model.key(HOME_KEY).qpos.copy()
+
+    def sensor(self, d: mujoco.MjData, name: str) -> np.ndarray:
+        """Reading of the named MJCF sensor in ``d`` (after mj_forward / mj_step)."""
+        s = self.mj_model.sensor(name)
+        return d.sensordata[s.adr[0]:s.adr[0] + s.dim[0]].copy()
+
     def pin_sole_placements(self, q: np.ndarray) -> dict[str, pin.SE3]:
         pin.framesForwardKinematics(self.pin_model, self.pin_data, q)
         return {s: self.pin_data.oMf[self.pin_frame(SOLE_SITES[s])].copy()
                 for s in SIDES}
 
 
-def load_robot(path: str | Path | None = None) -> Robot:
-    """Load the MJCF into MuJoCo and Pinocchio (free-flyer root)."""
-    path = Path(path) if path is not None else MODEL_PATH
-    mj_model = mujoco.MjModel.from_xml_path(str(path))
+def load_robot(path: str | Path | None = None,
+               scene: str | Path | None = None) -> Robot:
+    """Load the robot into Pinocchio (free-flyer root) and its scene into
+    MuJoCo.  Defaults: ``models/wabian.xml`` and ``models/scene.xml``; with
+    only ``path`` given, MuJoCo loads that file as it is."""
+    if path is None:
+        path = MODEL_PATH
+        scene = SCENE_PATH if scene is None else scene
+    path = Path(path)
+    scene = Path(scene) if scene is not None else path
+    mj_model = mujoco.MjModel.from_xml_path(str(scene))
     pin_model = pin.buildModelFromMJCF(str(path))
     qpos_adr, qvel_adr = {}, {}
     for j in range(mj_model.njnt):
@@ -161,4 +182,4 @@ def load_robot(path: str | Path | None = None) -> Robot:
         qvel_adr[name] = int(mj_model.jnt_dofadr[j])
     return Robot(path=path, mj_model=mj_model, pin_model=pin_model,
                  pin_data=pin_model.createData(), qpos_adr=qpos_adr,
-                 qvel_adr=qvel_adr)
+                 qvel_adr=qvel_adr, scene_path=scene)

@@ -22,7 +22,7 @@ import mujoco
 
 from hydrobiped import walk
 from hydrobiped.hydraulic_hip import HydraulicHips
-from hydrobiped.robot import MODEL_PATH
+from hydrobiped.robot import SCENE_PATH
 
 
 def main():
@@ -34,7 +34,7 @@ def main():
                     choices=("baseline", "proposed", "improved"))
     a = ap.parse_args()
 
-    m = mujoco.MjModel.from_xml_path(str(MODEL_PATH))
+    m = mujoco.MjModel.from_xml_path(str(SCENE_PATH))
     d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, 0) if m.nkey else None
     n_mj = 5000
