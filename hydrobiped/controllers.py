@@ -110,17 +110,16 @@ class Feedback:
                                doc="time constant of the force high-pass; 0 = no high-pass")
     load_model: float = cq(0.0, "", 0, 1,
                            doc="1: the force is taken against the model's load force")
-    # robot additions (all default OFF)
-    servo_kp: float = cq(0.0, "nm_per_rad", 0,
-                         doc="torque reference tau_r = servo_kp e + servo_kd (omega_d - omega_est); "
-                             "the force is taken against tau_r / (dx/dtheta); 0 = off")
-    servo_kd: float = cq(0.0, "nms_per_rad", 0, doc="damping of the torque reference")
     rate_lowpass: float = cq(0.0, "s", 0,
                              doc="low-pass time constant of the finite-difference joint rate "
-                                 "omega_est")
+                                 "omega_est (rate_gain only)")
+    # robot additions (default OFF)
+    torque_feedforward: float = cq(0.0, "", 0, 1,
+                                   doc="1: the force is taken against the demand's torque "
+                                       "feed-forward (the robot's planned hip torque)")
     compression_ff: float = cq(0.0, "", 0, 2,
-                               doc="fraction of the compression flow (V/K) dF_r/dt of the torque "
-                                   "reference's change fed forward to the piston velocity")
+                               doc="fraction of the compression flow (V/K) dF/dt of the "
+                                   "torque feed-forward's change fed forward")
 
 
 @dataclass(frozen=True)
@@ -132,10 +131,6 @@ class ValveLaw:
     meter_out_dp: float = cq(2.0, "mpa", 0, doc="meter-out drop at the demanded flow")
     meter_out_min_opening: float = cq(0.01, "", 0, 1, doc="u_min")
     direction_band: float = cq(0.5, "mm_per_s", 0, doc="hysteresis of the meter-in side choice")
-    force_side: float = cq(0.0, "", 0, 1,
-                           doc="1: the pressurised side follows the force reference, not "
-                               "the velocity sign (robot; needs servo_kp/servo_kd)")
-    force_band: float = cq(0.0, "n", 0, doc="hysteresis of the force-side choice")
 
 
 @dataclass(frozen=True)
@@ -168,6 +163,12 @@ class Improved:
     load_compression_ff: float = cq(0.0, "", 0, 2,
                                     doc="gain of the feed-forward of the oil-compression flow "
                                         "of the demanded load force (bench load model); 0 = off")
+    expected_load_damping: float = cq(0.0, "", 0, 1,
+                                      doc="1: the damping force feedback is taken against the "
+                                          "bench load model's force (no droop under load)")
+    seat_anticipation: float = cq(0.0, "", 0, 1,
+                                  doc="1: the pressure-mode flow beyond Q_in is no more than "
+                                      "the drive can take back before the predicted seat; 0 = off")
 
 
 CONTROLLER_SECTIONS = {"feedback": Feedback, "valves": ValveLaw,
@@ -222,10 +223,12 @@ def load_controller_params(path: str | Path | None = None) -> ControllerParams:
 
 @dataclass(slots=True)
 class Demand:
-    """Joint demand: angle (rad), rate (rad/s), acceleration (rad/s^2)."""
+    """Joint demand: angle (rad), rate (rad/s), acceleration (rad/s^2) and the
+    torque the motion is expected to need (N m, the robot's plan)."""
     theta: float
     omega: float = 0.0
     alpha: float = 0.0
+    torque: float = 0.0     # torque feed-forward, N m (used with feedback.torque_feedforward)
 
 
 @dataclass(slots=True)
@@ -256,18 +259,18 @@ CP_NAMES = (
     "kind", "cap_area", "rod_area", "displacement_per_rpm", "speed_limit", "density",
     "valve_cda_max", "pfcv_stroke", "bulk_rod_area2", "bulk_cap_area2", "cap_volume0",
     "rod_volume0", "stroke", "load_inertia", "load_mgl", "load_damping", "kp", "ki",
-    "force_gain", "force_highpass", "use_load_model", "servo_kp", "servo_kd", "use_servo",
+    "force_gain", "force_highpass", "use_load_model", "use_torque_ff",
     "rate_lowpass", "compression_ff", "meter_in_opening", "meter_in_scale",
     "meter_out_min", "meter_out_scale", "direction_band", "eq11_gain", "lift_on",
-    "lift_off", "predictor_substep", "leak_gain", "leak_at_measured", "force_side",
-    "force_band", "load_compression_ff", "pm_opening", "switch_dp", "max_slew", "rate_gain",
-    "switch_flow",
+    "lift_off", "predictor_substep", "leak_gain", "leak_at_measured",
+    "load_compression_ff", "pm_opening", "switch_dp", "max_slew", "rate_gain",
+    "switch_flow", "seat_anticipation", "expected_load_damping",
 )
 (C_KIND, C_AC, C_AR, C_DISP_RPM, C_NLIM, C_RHO, C_CDAV, C_LX, C_KAR2, C_KAC2, C_VC0, C_VR0,
- C_STROKE, C_INERTIA, C_MGL, C_BJ, C_KP, C_KI, C_KF, C_TAU_HP, C_USE_LOAD, C_SKP, C_SKD,
- C_USE_SERVO, C_TAU_W, C_CFF, C_U_IN, C_IN_SCALE, C_U_MIN, C_OUT_SCALE, C_VBAND, C_CGAIN,
- C_LIFT_ON, C_LIFT_OFF, C_PRED_H, C_LEAK_GAIN, C_LEAK_MEAS, C_FSIDE, C_FBAND, C_LCFF,
- C_PM_OPEN, C_SWITCH_DP, C_SLEW, C_KD, C_Q_SWITCH) = range(len(CP_NAMES))
+ C_STROKE, C_INERTIA, C_MGL, C_BJ, C_KP, C_KI, C_KF, C_TAU_HP, C_USE_LOAD, C_USE_TFF,
+ C_TAU_W, C_CFF, C_U_IN, C_IN_SCALE, C_U_MIN, C_OUT_SCALE, C_VBAND, C_CGAIN,
+ C_LIFT_ON, C_LIFT_OFF, C_PRED_H, C_LEAK_GAIN, C_LEAK_MEAS, C_LCFF,
+ C_PM_OPEN, C_SWITCH_DP, C_SLEW, C_KD, C_Q_SWITCH, C_SEAT_ANT, C_IMP_LOAD) = range(len(CP_NAMES))
 NCP = len(CP_NAMES)
 
 # CS: the controller's state
@@ -341,50 +344,47 @@ def _compression_flow(CP, CS, f_ref, pc, pr, x_now, dt, gain):
 
 
 @njit(cache=True)
-def _outer_loop(CP, CS, g, pc, pr, th, th_d, om_d, al_d, dt):
-    """(v, f_ref, v_d): the piston velocity command (m/s, + extends), the
-    force reference (N; 0 unless a robot option sets one) and the piston
+def _load_model_force(CP, th, om_d, al_d, dxdth):
+    """Cylinder force of the bench's pendulum load model at angle ``th``."""
+    return (CP[C_INERTIA] * al_d + CP[C_MGL] * math.sin(th) + CP[C_BJ] * om_d) / dxdth
+
+
+@njit(cache=True)
+def _outer_loop(CP, CS, g, pc, pr, th, th_d, om_d, al_d, tau_ff, dt):
+    """(v, v_d): the piston velocity command (m/s, + extends) and the piston
     velocity of the demand alone (dx/dtheta omega_d)."""
     x_now, dxdth, _, _, _, _, _ = kinematics(g, th)
     e = th_d - th
     if CS[S_MODE] == MODE_FLOW or CP[C_KIND] == KIND_FLOW:
         CS[S_IE] += e * dt          # held while in pressure mode
     wc = om_d + CP[C_KP] * e + CP[C_KI] * CS[S_IE]
-    w_est = 0.0
-    if CP[C_KD] > 0.0 or CP[C_USE_SERVO] > 0.5:
-        w_est = _rate_estimate(CP, CS, th, dt)
-        wc += CP[C_KD] * (om_d - w_est)
+    if CP[C_KD] > 0.0:
+        wc += CP[C_KD] * (om_d - _rate_estimate(CP, CS, th, dt))
     f = pc * CP[C_AC] - pr * CP[C_AR]
-    if CP[C_USE_LOAD] > 0.5:
-        f -= (CP[C_INERTIA] * al_d + CP[C_MGL] * math.sin(th) + CP[C_BJ] * om_d) / dxdth
-    f_ref = 0.0
-    if CP[C_USE_SERVO] > 0.5:
-        # robot option: servo-like torque reference, as a cylinder force
-        f_ref = (CP[C_SKP] * e + CP[C_SKD] * (om_d - w_est)) / dxdth
-        f -= f_ref
-    v = dxdth * wc - CP[C_KF] * _highpass(CP, CS, f, dt)
-    cff = CP[C_CFF]
-    if CP[C_KIND] == KIND_IMPROVED and CP[C_LCFF] > 0.0 and CP[C_USE_LOAD] > 0.5:
+    f_exp = 0.0                     # the force the demand is expected to need
+    if CP[C_USE_TFF] > 0.5:
+        f_exp = tau_ff / dxdth
+    elif CP[C_USE_LOAD] > 0.5 or (CP[C_KIND] == KIND_IMPROVED and CP[C_IMP_LOAD] > 0.5):
+        f_exp = _load_model_force(CP, th, om_d, al_d, dxdth)
+    v = dxdth * wc - CP[C_KF] * _highpass(CP, CS, f - f_exp, dt)
+    if CP[C_KIND] == KIND_IMPROVED and CP[C_LCFF] > 0.0:
         # improved (bench): compression flow of the demanded load force's change
-        cff = CP[C_LCFF]
-        f_ref = (CP[C_INERTIA] * al_d + CP[C_MGL] * math.sin(th_d) + CP[C_BJ] * om_d) / dxdth
-    if cff > 0.0:
-        v += _compression_flow(CP, CS, f_ref, pc, pr, x_now, dt, cff)
-    return v, f_ref, dxdth * om_d
+        f_dem = _load_model_force(CP, th_d, om_d, al_d, dxdth)
+        v += _compression_flow(CP, CS, f_dem, pc, pr, x_now, dt, CP[C_LCFF])
+    elif CP[C_CFF] > 0.0 and CP[C_USE_TFF] > 0.5:
+        v += _compression_flow(CP, CS, f_exp, pc, pr, x_now, dt, CP[C_CFF])
+    return v, dxdth * om_d
 
 
 @njit(cache=True)
-def _choose_side(CP, CS, v, f_ref):
+def _choose_side(CP, CS, v):
     """Meter-in side (+1 cap, -1 rod) with hysteresis; held while latched."""
     if CS[S_MODE] == MODE_PRESSURE:
         return CS[S_DIR]
-    if CP[C_FSIDE] > 0.5 and CP[C_USE_SERVO] > 0.5:
-        band, s = CP[C_FBAND], f_ref
-    else:
-        band, s = CP[C_VBAND], v
-    if s > band:
+    band = CP[C_VBAND]
+    if v > band:
         CS[S_DIR] = 1.0
-    elif s < -band:
+    elif v < -band:
         CS[S_DIR] = -1.0
     return CS[S_DIR]
 
@@ -411,8 +411,6 @@ def _valve_openings(CP, direction, q_in, q_out, pressure_mode):
         u_in = 1.0 if u_in > 1.0 else u_in
     u_out = CP[C_U_MIN] + q_out * CP[C_OUT_SCALE]
     u_out = u_in if u_out > u_in else u_out
-    if CP[C_FSIDE] > 0.5 and CP[C_USE_SERVO] > 0.5:
-        return u_in, u_in, u_in     # force-side law: no meter-out throttling
     if direction > 0.0:
         return u_out, u_in, u_in
     return u_in, u_out, u_in
@@ -458,7 +456,7 @@ def _select_mode(CP, CS, v_d, y):
 
 
 @njit(cache=True)
-def _pressure_flow(CP, PP, direction, q_in, y, pa, pb, pc, pr):
+def _pressure_flow(CP, PP, CS, direction, q_in, y, pa, pb, pc, pr):
     """Eq. 10-11: (pump flow >= 0 out of the discharge port, P_d)."""
     if direction > 0.0:     # discharge at B into the cap
         p_in, p_act, p_suc = pc, pb, pa
@@ -469,14 +467,29 @@ def _pressure_flow(CP, PP, direction, q_in, y, pa, pb, pc, pr):
     p_min = p_suc + CP[C_SWITCH_DP]
     p_d = p_min if p_d < p_min else p_d
     q = q_in + CP[C_CGAIN] * (p_d - p_act)
-    q_max = q_in + CP[C_Q_SWITCH]
-    q = q_max if q > q_max else q
     if CP[C_KIND] == KIND_IMPROVED:
         # PFCV leak feed-forward: predicted flow of the open discharge port
         p_l = p_act if CP[C_LEAK_MEAS] > 0.5 else p_d
         qa, qb = port_flows(PP, y, p_l, p_l)
         q = q + CP[C_LEAK_GAIN] * (qb if direction > 0.0 else qa)
+    q_max = q_in + CP[C_Q_SWITCH]
+    if CP[C_KIND] == KIND_IMPROVED and CP[C_SEAT_ANT] > 0.0:
+        q_max = min(q_max, q_in + _seat_allowance(CP, CS, direction, y))
+    q = q_max if q > q_max else q
     return (q if q > 0.0 else 0.0), p_d
+
+
+@njit(cache=True)
+def _seat_allowance(CP, CS, direction, y):
+    """Improved: the pump flow beyond Q_in that the slew-limited drive can
+    still take back before the predicted poppet seats the discharge port
+    (remaining lift over the predicted poppet speed)."""
+    lift = _discharge_lift(CP, direction, y)
+    closing = -CS[S_YD] if direction < 0.0 else CS[S_YD]   # speed towards the seat
+    if closing <= 0.0:
+        return math.inf
+    t_seat = lift / closing
+    return CP[C_SEAT_ANT] * CP[C_SLEW] * t_seat * CP[C_DISP_RPM]
 
 
 @njit(cache=True)
@@ -494,19 +507,20 @@ def _drive(CP, CS, n, dt):
 
 
 @njit(cache=True)
-def control_step(CP, CS, g, PP, pa, pb, pc, pr, th, th_d, om_d, al_d, dt, out):
+def control_step(CP, CS, g, PP, pa, pb, pc, pr, th, th_d, om_d, al_d, tau_ff, dt, out):
     """One control period of any of the three controllers (``CP[C_KIND]``)
-    from the sensor values (pa, pb, pc, pr, th) and the demand; updates the
-    state ``CS`` and writes (n_cmd, valve_1a, valve_1b, mode, y_pred, p_d)
-    into ``out``.  ``PP``: the predictor's packed circuit parameters."""
+    from the sensor values (pa, pb, pc, pr, th) and the demand (angle, rate,
+    acceleration, torque feed-forward); updates the state ``CS`` and writes
+    (n_cmd, valve_1a, valve_1b, mode, y_pred, p_d) into ``out``.  ``PP``: the
+    predictor's packed circuit parameters."""
     kind = int(CP[C_KIND])
     y = math.nan
     if kind != KIND_FLOW:       # PFCV predictor (eq. 6) on the measured port pressures
         CS[S_Y], CS[S_YD] = predict(PP, CS[S_Y], CS[S_YD], pa, pb, dt, CP[C_PRED_H])
         y = CS[S_Y]
-    v, f_ref, v_d = _outer_loop(CP, CS, g, pc, pr, th, th_d, om_d, al_d, dt)
+    v, v_d = _outer_loop(CP, CS, g, pc, pr, th, th_d, om_d, al_d, tau_ff, dt)
     CS[S_V] = v
-    direction = _choose_side(CP, CS, v, f_ref)
+    direction = _choose_side(CP, CS, v)
     mode = MODE_FLOW
     if kind != KIND_FLOW:
         mode = _select_mode(CP, CS, v_d, y)
@@ -516,10 +530,8 @@ def control_step(CP, CS, g, PP, pa, pb, pc, pr, th, th_d, om_d, al_d, dt, out):
     CS[S_U_IN_NOW] = u_in
     p_d = math.nan
     if mode == MODE_PRESSURE:
-        q, p_d = _pressure_flow(CP, PP, direction, q_in, y, pa, pb, pc, pr)
+        q, p_d = _pressure_flow(CP, PP, CS, direction, q_in, y, pa, pb, pc, pr)
         n = _rpm(CP, -q if direction > 0.0 else q)
-    elif CP[C_FSIDE] > 0.5 and CP[C_USE_SERVO] > 0.5:
-        n = _rpm(CP, -(CP[C_AC] if direction > 0.0 else CP[C_AR]) * v)
     else:
         n = _flow_command(CP, v)
     out[O_N] = _drive(CP, CS, n, dt)
@@ -547,8 +559,7 @@ def controller_arrays(kind: int, model: Model, params: ControllerParams):
     CP[C_KP], CP[C_KI], CP[C_KF], CP[C_KD] = fb.kp, fb.ki, fb.force_gain, fb.rate_gain
     CP[C_TAU_HP] = fb.force_highpass
     CP[C_USE_LOAD] = 1.0 if fb.load_model > 0.5 else 0.0
-    CP[C_SKP], CP[C_SKD] = fb.servo_kp, fb.servo_kd
-    CP[C_USE_SERVO] = 1.0 if (fb.servo_kp > 0.0 or fb.servo_kd > 0.0) else 0.0
+    CP[C_USE_TFF] = 1.0 if fb.torque_feedforward > 0.5 else 0.0
     CP[C_TAU_W], CP[C_CFF] = fb.rate_lowpass, fb.compression_ff
     _pack_valves(CP, P, vl)
     CP[C_CGAIN] = pm.v0_over_k / pm.period
@@ -562,6 +573,8 @@ def controller_arrays(kind: int, model: Model, params: ControllerParams):
     CP[C_LEAK_GAIN] = im.leak_gain
     CP[C_LEAK_MEAS] = 1.0 if im.leak_at_measured > 0.5 else 0.0
     CP[C_LCFF] = im.load_compression_ff
+    CP[C_SEAT_ANT] = im.seat_anticipation
+    CP[C_IMP_LOAD] = im.expected_load_damping
     assert not np.isnan(CP).any(), "controller_arrays left a CP slot unset"
     return CP, P, g
 
@@ -573,8 +586,6 @@ def _pack_valves(CP, P, vl: ValveLaw) -> None:
     CP[C_U_MIN] = min(vl.meter_out_min_opening, vl.meter_in_opening)
     CP[C_OUT_SCALE] = 1.0 / (P[K_CDAV] * math.sqrt(2.0 / P[K_RHO] * max(vl.meter_out_dp, 1.0)))
     CP[C_VBAND] = vl.direction_band
-    CP[C_FSIDE] = 1.0 if vl.force_side > 0.5 else 0.0
-    CP[C_FBAND] = vl.force_band
 
 
 # -- controllers ------------------------------------------------------------------
@@ -610,7 +621,7 @@ class FlowControl:
         cs[S_DIR] = 1.0             # +1 extending (cap meter-in), -1 retracting
         cs[S_DDIR] = 1.0
         cs[S_ARMED] = 1.0
-        cs[S_TH_PREV] = math.nan    # robot additions: finite-difference rate, torque reference
+        cs[S_TH_PREV] = math.nan    # finite-difference rate, compression feed-forward
         cs[S_F_REF_PREV] = math.nan
         cs[S_U_IN_NOW] = self.CP[C_U_IN]
         cs[S_MODE] = MODE_FLOW
@@ -632,7 +643,7 @@ class FlowControl:
     def step(self, s, d, dt: float) -> Command:
         o = self._out
         control_step(self.CP, self.CS, self.g, self.PP, s.p_a, s.p_b, s.p_cap, s.p_rod,
-                     s.theta, d.theta, d.omega, d.alpha, dt, o)
+                     s.theta, d.theta, d.omega, d.alpha, d.torque, dt, o)
         return Command(float(o[0]), float(o[1]), float(o[2]), int(o[3]), float(o[4]),
                        float(o[5]))
 

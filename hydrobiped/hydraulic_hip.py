@@ -84,8 +84,8 @@ _quant_nb = njit(cache=True)(_quant)      # the sensor model's quantiser, compil
 
 
 @njit(cache=True)
-def hip_step(z, P, g, max_h, u, acc, CP, CS, gc, PP, sq, th, om, th_d, om_d, al_d, dt, t,
-             offset, out, log, k):
+def hip_step(z, P, g, max_h, u, acc, CP, CS, gc, PP, sq, th, om, th_d, om_d, al_d, tau_ff, dt,
+             t, offset, out, log, k):
     """One physics step of one hydraulic hip (noise-free sensors ``sq`` =
     (pressure offset, pressure quantum, angle offset, angle quantum)): the
     prescribed joint motion (linkage angle ``th``, rate ``om``), the sensor
@@ -96,7 +96,7 @@ def hip_step(z, P, g, max_h, u, acc, CP, CS, gc, PP, sq, th, om, th_d, om_d, al_
     po, pq, ao, aq = sq[0], sq[1], sq[2], sq[3]
     control_step(CP, CS, gc, PP, _quant_nb(z[Z_PA] + po, pq), _quant_nb(z[Z_PB] + po, pq),
                  _quant_nb(z[Z_PC] + po, pq), _quant_nb(z[Z_PR] + po, pq),
-                 _quant_nb(z[Z_TH] + ao, aq), th_d, om_d, al_d, dt, out)
+                 _quant_nb(z[Z_TH] + ao, aq), th_d, om_d, al_d, tau_ff, dt, out)
     u[0], u[1], u[2] = out[0], out[1], out[2]
     advance(z, u, u, P, g, dt, max_h, MECH_PRESCRIBED, acc)
     x, dxdth, _, _, _, _, _ = kinematics(g, z[Z_TH])
@@ -176,7 +176,7 @@ class HydraulicHips:
     # ------------------------------------------------------------- actuator
     def torque(self, side: str, t: float, theta: float, omega: float,
                theta_demand: float, omega_demand: float, dt: float,
-               alpha_demand: float = 0.0) -> float:
+               alpha_demand: float = 0.0, torque_ff: float = 0.0) -> float:
         sd = self.sides[side]
         k = self.k[side]
         if k >= sd.log.shape[0]:
@@ -188,12 +188,12 @@ class HydraulicHips:
             ctl = sd.controller
             return hip_step(c.z, c.P, c.g, c.max_h, sd.u, c.acc, ctl.CP, ctl.CS, ctl.g, ctl.PP,
                             sd.sq, theta - off, omega, theta_demand - off, omega_demand,
-                            alpha_demand, dt, t, off, sd.out, sd.log, k)
+                            alpha_demand, torque_ff, dt, t, off, sd.out, sd.log, k)
         # noisy sensors: the Python path (same arithmetic)
         c.set_joint(theta - off, omega)
         sens = sd.sensors.read(t, c.z)
         cmd = sd.controller.step(sens, Demand(theta_demand - off, omega_demand,
-                                              alpha_demand), dt)
+                                              alpha_demand, torque_ff), dt)
         c.step(cmd.n_cmd, cmd.valve_1a, cmd.valve_1b, dt)
         z = c.z
         x, v, dxdth = c.piston()

@@ -324,6 +324,45 @@ def solve_gait(robot: rb.Robot, params, coarse_dt: float = 0.02, zmp_passes: int
     return plan, res2, info
 
 
+def plan_velocities(robot: rb.Robot, Q: np.ndarray, dt: float):
+    """(V, A): Pinocchio velocities and accelerations of the configurations
+    ``Q`` sampled every ``dt``, by central differences (zero at the ends)."""
+    m = robot.pin_model
+    n = len(Q)
+    V = np.zeros((n, m.nv))
+    for k in range(1, n - 1):
+        V[k] = pin.difference(m, Q[k - 1], Q[k + 1]) / (2 * dt)
+    Acc = np.zeros((n, m.nv))
+    Acc[1:-1] = (V[2:] - V[:-2]) / (2 * dt)
+    return V, Acc
+
+
+def planned_joint_torques(robot: rb.Robot, Q: np.ndarray, dt: float, contact: dict,
+                          joints) -> np.ndarray:
+    """Joint torques (n, len(joints)), N m, that the planned motion ``Q``
+    needs: inverse dynamics (RNEA) of the whole body, with the floating
+    base's wrench carried by the soles on the ground (``contact[side]``, bool
+    per sample), split between two soles by least norm."""
+    m = robot.pin_model
+    d = m.createData()
+    V, Acc = plan_velocities(robot, Q, dt)
+    cols = [robot.pin_v_index(j) for j in joints]
+    sole = {s: robot.pin_frame(rb.SOLE_SITES[s]) for s in rb.SIDES}
+    out = np.zeros((len(Q), len(cols)))
+    for k in range(len(Q)):
+        tau = pin.rnea(m, d, Q[k], V[k], Acc[k])
+        on = [s for s in rb.SIDES if contact[s][k]]
+        if on:
+            pin.computeJointJacobians(m, d, Q[k])
+            pin.updateFramePlacements(m, d)
+            J = np.vstack([pin.getFrameJacobian(m, d, sole[s], pin.LOCAL_WORLD_ALIGNED)
+                           for s in on])
+            f = np.linalg.lstsq(J[:, :6].T, tau[:6], rcond=None)[0]
+            tau = tau - J.T @ f
+        out[k] = tau[cols]
+    return out
+
+
 def multibody_zmp(robot: rb.Robot, Q: np.ndarray, dt: float) -> np.ndarray:
     """ZMP (n, 2) on the floor z = 0 of the whole-body motion ``Q``
     (Pinocchio configurations sampled every ``dt``), from the free-flyer
@@ -332,11 +371,7 @@ def multibody_zmp(robot: rb.Robot, Q: np.ndarray, dt: float) -> np.ndarray:
     m = robot.pin_model
     d = m.createData()
     n = len(Q)
-    V = np.zeros((n, m.nv))
-    for k in range(1, n - 1):
-        V[k] = pin.difference(m, Q[k - 1], Q[k + 1]) / (2 * dt)
-    Acc = np.zeros((n, m.nv))
-    Acc[1:-1] = (V[2:] - V[:-2]) / (2 * dt)
+    V, Acc = plan_velocities(robot, Q, dt)
     z = np.zeros((n, 2))
     for k in range(n):
         tau = pin.rnea(m, d, Q[k], V[k], Acc[k])
