@@ -114,6 +114,10 @@ class Feedback:
                              doc="low-pass time constant of the finite-difference joint rate "
                                  "omega_est (rate_gain only)")
     # robot additions (default OFF)
+    servo_kp: float = cq(0.0, "nm_per_rad", 0,
+                         doc="torque reference tau_r = servo_kp e + servo_kd (omega_d - "
+                             "omega_est) added to the expected force (robot); 0 = off")
+    servo_kd: float = cq(0.0, "nms_per_rad", 0, doc="damping of the torque reference")
     torque_feedforward: float = cq(0.0, "", 0, 1,
                                    doc="1: the force is taken against the demand's torque "
                                        "feed-forward (the robot's planned hip torque)")
@@ -139,11 +143,17 @@ class PressureMode:
     period: float = cq(0.001, "s", 0, lo_open=True, doc="T_p of eq. 11 (dP/dt ~ (P_d-P)/T_p)")
     lift_on: float = cq(0.05, "mm", 0, doc="enter pressure mode above this discharge-port lift")
     lift_off: float = cq(0.001, "mm", 0, doc="back to flow mode below this lift (seated)")
-    valve_opening: float = cq(0.2, "", 0, 1, lo_open=True,
-                              doc="meter-in opening held in pressure mode (eq. 10's A_PV)")
+    valve_opening: float = cq(0.2, "", 0, 1,
+                              doc="meter-in opening held in pressure mode (eq. 10's A_PV); "
+                                  "0: the flow law's opening (robot, legacy)")
     switch_dp: float = cq(0.3, "mpa", 0,
                           doc="least discharge pressure above the suction port in pressure "
-                              "mode, so the poppet crosses promptly")
+                              "mode, so the poppet crosses promptly; 0: none and no flow cap")
+    side_from_demand: float = cq(1.0, "", 0, 1,
+                                 doc="1: the discharge side of the mode selection is the "
+                                     "demand's, one pressure-mode cycle per demand reversal "
+                                     "(Fig. 5); 0: the command velocity's, every reversal "
+                                     "(robot, legacy)")
     predictor_substep: float = cq(2e-5, "s", 0, 1e-3, lo_open=True,
                                   doc="PFCV predictor sub-step")
 
@@ -259,18 +269,19 @@ CP_NAMES = (
     "kind", "cap_area", "rod_area", "displacement_per_rpm", "speed_limit", "density",
     "valve_cda_max", "pfcv_stroke", "bulk_rod_area2", "bulk_cap_area2", "cap_volume0",
     "rod_volume0", "stroke", "load_inertia", "load_mgl", "load_damping", "kp", "ki",
-    "force_gain", "force_highpass", "use_load_model", "use_torque_ff",
+    "force_gain", "force_highpass", "use_load_model", "use_torque_ff", "servo_kp", "servo_kd",
     "rate_lowpass", "compression_ff", "meter_in_opening", "meter_in_scale",
     "meter_out_min", "meter_out_scale", "direction_band", "eq11_gain", "lift_on",
     "lift_off", "predictor_substep", "leak_gain", "leak_at_measured",
     "load_compression_ff", "pm_opening", "switch_dp", "max_slew", "rate_gain",
-    "switch_flow", "seat_anticipation", "expected_load_damping",
+    "switch_flow", "seat_anticipation", "expected_load_damping", "side_from_demand",
 )
 (C_KIND, C_AC, C_AR, C_DISP_RPM, C_NLIM, C_RHO, C_CDAV, C_LX, C_KAR2, C_KAC2, C_VC0, C_VR0,
- C_STROKE, C_INERTIA, C_MGL, C_BJ, C_KP, C_KI, C_KF, C_TAU_HP, C_USE_LOAD, C_USE_TFF,
+ C_STROKE, C_INERTIA, C_MGL, C_BJ, C_KP, C_KI, C_KF, C_TAU_HP, C_USE_LOAD, C_USE_TFF, C_SKP, C_SKD,
  C_TAU_W, C_CFF, C_U_IN, C_IN_SCALE, C_U_MIN, C_OUT_SCALE, C_VBAND, C_CGAIN,
  C_LIFT_ON, C_LIFT_OFF, C_PRED_H, C_LEAK_GAIN, C_LEAK_MEAS, C_LCFF,
- C_PM_OPEN, C_SWITCH_DP, C_SLEW, C_KD, C_Q_SWITCH, C_SEAT_ANT, C_IMP_LOAD) = range(len(CP_NAMES))
+ C_PM_OPEN, C_SWITCH_DP, C_SLEW, C_KD, C_Q_SWITCH, C_SEAT_ANT, C_IMP_LOAD,
+ C_SIDE_DEMAND) = range(len(CP_NAMES))
 NCP = len(CP_NAMES)
 
 # CS: the controller's state
@@ -355,23 +366,28 @@ def _outer_loop(CP, CS, g, pc, pr, th, th_d, om_d, al_d, tau_ff, dt):
     velocity of the demand alone (dx/dtheta omega_d)."""
     x_now, dxdth, _, _, _, _, _ = kinematics(g, th)
     e = th_d - th
-    if CS[S_MODE] == MODE_FLOW or CP[C_KIND] == KIND_FLOW:
-        CS[S_IE] += e * dt          # held while in pressure mode
+    if CS[S_MODE] == MODE_FLOW or CP[C_KIND] == KIND_FLOW or CP[C_SIDE_DEMAND] < 0.5:
+        CS[S_IE] += e * dt          # held while in pressure mode (not in the legacy law)
     wc = om_d + CP[C_KP] * e + CP[C_KI] * CS[S_IE]
-    if CP[C_KD] > 0.0:
-        wc += CP[C_KD] * (om_d - _rate_estimate(CP, CS, th, dt))
+    servo = CP[C_SKP] > 0.0 or CP[C_SKD] > 0.0
+    w_est = 0.0
+    if CP[C_KD] > 0.0 or servo:
+        w_est = _rate_estimate(CP, CS, th, dt)
+        wc += CP[C_KD] * (om_d - w_est)
     f = pc * CP[C_AC] - pr * CP[C_AR]
     f_exp = 0.0                     # the force the demand is expected to need
     if CP[C_USE_TFF] > 0.5:
         f_exp = tau_ff / dxdth
     elif CP[C_USE_LOAD] > 0.5 or (CP[C_KIND] == KIND_IMPROVED and CP[C_IMP_LOAD] > 0.5):
         f_exp = _load_model_force(CP, th, om_d, al_d, dxdth)
+    if servo:                       # robot option: a servo-like torque reference
+        f_exp += (CP[C_SKP] * e + CP[C_SKD] * (om_d - w_est)) / dxdth
     v = dxdth * wc - CP[C_KF] * _highpass(CP, CS, f - f_exp, dt)
     if CP[C_KIND] == KIND_IMPROVED and CP[C_LCFF] > 0.0:
         # improved (bench): compression flow of the demanded load force's change
         f_dem = _load_model_force(CP, th_d, om_d, al_d, dxdth)
         v += _compression_flow(CP, CS, f_dem, pc, pr, x_now, dt, CP[C_LCFF])
-    elif CP[C_CFF] > 0.0 and CP[C_USE_TFF] > 0.5:
+    elif CP[C_CFF] > 0.0 and (CP[C_USE_TFF] > 0.5 or servo):
         v += _compression_flow(CP, CS, f_exp, pc, pr, x_now, dt, CP[C_CFF])
     return v, dxdth * om_d
 
@@ -379,7 +395,7 @@ def _outer_loop(CP, CS, g, pc, pr, th, th_d, om_d, al_d, tau_ff, dt):
 @njit(cache=True)
 def _choose_side(CP, CS, v):
     """Meter-in side (+1 cap, -1 rod) with hysteresis; held while latched."""
-    if CS[S_MODE] == MODE_PRESSURE:
+    if CS[S_MODE] == MODE_PRESSURE and CP[C_SIDE_DEMAND] > 0.5:
         return CS[S_DIR]
     band = CP[C_VBAND]
     if v > band:
@@ -404,7 +420,7 @@ def _meter_flows(CP, direction, v):
 @njit(cache=True)
 def _valve_openings(CP, direction, q_in, q_out, pressure_mode):
     """(valve 1a, valve 1b, meter-in opening)."""
-    if pressure_mode:
+    if pressure_mode and CP[C_PM_OPEN] > 0.0:
         u_in = CP[C_PM_OPEN]
     else:
         u_in = CP[C_U_IN] + q_in * CP[C_IN_SCALE]
@@ -445,6 +461,8 @@ def _select_mode(CP, CS, v_d, y):
     left to flow mode."""
     if CS[S_MODE] == MODE_FLOW:
         side = _demand_side(CP, CS, v_d)
+        if CP[C_SIDE_DEMAND] < 0.5:     # legacy: the command's side, every reversal
+            side, CS[S_ARMED] = CS[S_DIR], 1.0
         if CS[S_ARMED] > 0.5 and _discharge_lift(CP, side, y) > CP[C_LIFT_ON]:
             CS[S_MODE] = MODE_PRESSURE
             CS[S_DIR] = side
@@ -456,13 +474,13 @@ def _select_mode(CP, CS, v_d, y):
 
 
 @njit(cache=True)
-def _pressure_flow(CP, PP, CS, direction, q_in, y, pa, pb, pc, pr):
+def _pressure_flow(CP, PP, CS, direction, q_in, u_in, y, pa, pb, pc, pr):
     """Eq. 10-11: (pump flow >= 0 out of the discharge port, P_d)."""
     if direction > 0.0:     # discharge at B into the cap
         p_in, p_act, p_suc = pc, pb, pa
     else:
         p_in, p_act, p_suc = pr, pa, pb
-    r = q_in / (CP[C_CDAV] * CP[C_PM_OPEN])
+    r = q_in / (CP[C_CDAV] * u_in)
     p_d = 0.5 * CP[C_RHO] * r * r + p_in
     p_min = p_suc + CP[C_SWITCH_DP]
     p_d = p_min if p_d < p_min else p_d
@@ -472,7 +490,7 @@ def _pressure_flow(CP, PP, CS, direction, q_in, y, pa, pb, pc, pr):
         p_l = p_act if CP[C_LEAK_MEAS] > 0.5 else p_d
         qa, qb = port_flows(PP, y, p_l, p_l)
         q = q + CP[C_LEAK_GAIN] * (qb if direction > 0.0 else qa)
-    q_max = q_in + CP[C_Q_SWITCH]
+    q_max = q_in + CP[C_Q_SWITCH] if CP[C_SWITCH_DP] > 0.0 else math.inf
     if CP[C_KIND] == KIND_IMPROVED and CP[C_SEAT_ANT] > 0.0:
         q_max = min(q_max, q_in + _seat_allowance(CP, CS, direction, y))
     q = q_max if q > q_max else q
@@ -530,7 +548,7 @@ def control_step(CP, CS, g, PP, pa, pb, pc, pr, th, th_d, om_d, al_d, tau_ff, dt
     CS[S_U_IN_NOW] = u_in
     p_d = math.nan
     if mode == MODE_PRESSURE:
-        q, p_d = _pressure_flow(CP, PP, CS, direction, q_in, y, pa, pb, pc, pr)
+        q, p_d = _pressure_flow(CP, PP, CS, direction, q_in, u_in, y, pa, pb, pc, pr)
         n = _rpm(CP, -q if direction > 0.0 else q)
     else:
         n = _flow_command(CP, v)
@@ -560,12 +578,14 @@ def controller_arrays(kind: int, model: Model, params: ControllerParams):
     CP[C_TAU_HP] = fb.force_highpass
     CP[C_USE_LOAD] = 1.0 if fb.load_model > 0.5 else 0.0
     CP[C_USE_TFF] = 1.0 if fb.torque_feedforward > 0.5 else 0.0
+    CP[C_SKP], CP[C_SKD] = fb.servo_kp, fb.servo_kd
     CP[C_TAU_W], CP[C_CFF] = fb.rate_lowpass, fb.compression_ff
     _pack_valves(CP, P, vl)
     CP[C_CGAIN] = pm.v0_over_k / pm.period
     CP[C_LIFT_ON], CP[C_LIFT_OFF] = pm.lift_on, pm.lift_off
     CP[C_PRED_H] = pm.predictor_substep
     CP[C_PM_OPEN], CP[C_SWITCH_DP] = pm.valve_opening, pm.switch_dp
+    CP[C_SIDE_DEMAND] = 1.0 if pm.side_from_demand > 0.5 else 0.0
     # what the fully open PFCV port passes to tank at the switching pressure
     CP[C_Q_SWITCH] = orifice_flow(P[K_PCD] * pfcv_area(P, P[K_LX]), pm.switch_dp, P[K_RHO],
                                   P[K_DPCR])

@@ -76,7 +76,8 @@ class HipActuator(Protocol):
     def reset(self) -> None: ...
 
     def torque(self, side: str, t: float, theta: float, omega: float,
-               theta_demand: float, omega_demand: float, dt: float) -> float: ...
+               theta_demand: float, omega_demand: float, dt: float,
+               alpha_demand: float = 0.0, torque_ff: float = 0.0) -> float: ...
 
 
 @dataclass
@@ -90,7 +91,8 @@ class ServoHipActuator:
     def reset(self) -> None:
         pass
 
-    def torque(self, side, t, theta, omega, theta_demand, omega_demand, dt):
+    def torque(self, side, t, theta, omega, theta_demand, omega_demand, dt,
+               alpha_demand=0.0, torque_ff=0.0):
         tau = self.kp * (theta_demand - theta) + self.kd * (omega_demand - omega)
         return float(min(max(tau, -self.tau_max), self.tau_max))
 
@@ -113,7 +115,8 @@ class DelayedServoHipActuator:
     def reset(self) -> None:
         self._buf: dict = {}
 
-    def torque(self, side, t, theta, omega, theta_demand, omega_demand, dt):
+    def torque(self, side, t, theta, omega, theta_demand, omega_demand, dt,
+               alpha_demand=0.0, torque_ff=0.0):
         n = max(int(round(self.delay / dt)), 0)
         buf = self._buf.get(side)
         if buf is None:
@@ -320,6 +323,12 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
     qdref = spl(t_sim, 1)
     ctrl_ff = qref[:, :len(servo_q)] + (kv / kp) * qdref[:, :len(servo_q)]
     hip_dem, hip_dem_v = qref[:, len(servo_q):], qdref[:, len(servo_q):]
+    hip_dem_a = spl(t_sim, 2)[:, len(servo_q):]
+    # the hip torque the planned motion needs (inverse dynamics of the plan):
+    # the hydraulic hips' load-aware feed-forward
+    tau_plan = ikm.planned_joint_torques(robot, ikres.q, params.dt, plan.contact,
+                                         [HIP_JOINTS[s] for s in rb.SIDES])
+    hip_tau_ff = np.stack([np.interp(t_sim, plan.t, tau_plan[:, i]) for i in range(2)], 1)
 
     # ---- plan signals at 1 kHz for the feedback
     def interp(a):
@@ -464,7 +473,8 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
             # -- hip pitch actuator
             for i, s in enumerate(sides):
                 th, om = qpos[hip_q[i]], qvel[hip_v[i]]
-                tau = hip.torque(s, t, th, om, hip_dem[k, i], hip_dem_v[k, i], DT)
+                tau = hip.torque(s, t, th, om, hip_dem[k, i], hip_dem_v[k, i], DT,
+                                 hip_dem_a[k, i], hip_tau_ff[k, i])
                 ctrl[hip_act[i]] = tau
                 rec_ha[k, i] = th
                 rec_ht[k, i] = tau
