@@ -90,10 +90,49 @@ def _fit(j, n: int, cls):
     return out
 
 
+def walk_joint_series(res, mjcf) -> dict:
+    """Angle, demand and torque of every hinge joint of a walk (rad, N m, on
+    ``res.time``), for the recording.  Hip pitch: the walk's demand and the
+    hip actuator's torque.  Servo joints: set-point and actuator force from
+    ``res.ctrl`` / ``res.actuator_force`` ((n, nu), if the walk kept them;
+    else NaN).  Passive toes: no demand; torque of their spring-damper."""
+    import mujoco
+    m = mujoco.MjModel.from_xml_path(str(mjcf))
+    n = res.time.size
+    hinge = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
+    names = [m.joint(j).name for j in hinge]
+    theta = np.stack([res.qpos[:, m.jnt_qposadr[j]] for j in hinge], 1)
+    demand = np.full((n, len(hinge)), np.nan)
+    tau = np.full((n, len(hinge)), np.nan)
+    ctrl, force = getattr(res, "ctrl", None), getattr(res, "actuator_force", None)
+    col = {j: i for i, j in enumerate(hinge)}
+    for a in range(m.nu):
+        i = col.get(int(m.actuator_trnid[a, 0]))
+        if i is None:
+            continue
+        servo = m.actuator_biastype[a] == mujoco.mjtBias.mjBIAS_AFFINE
+        if servo and ctrl is not None:
+            demand[:, i] = np.asarray(ctrl)[:n, a]
+        if force is not None:
+            tau[:, i] = np.asarray(force)[:n, a]
+    for k, side in enumerate(("left", "right")):
+        i = names.index(f"{side}_hip_pitch")
+        demand[:, i] = res.hip_demand[:, k]
+        tau[:, i] = res.hip_torque[:, k]
+    for j in hinge:
+        if m.jnt_stiffness[j] > 0 and not np.any(m.actuator_trnid[:, 0] == j):
+            i, q = col[j], theta[:, col[j]]
+            qd = np.gradient(q, res.time) if n > 1 else np.zeros(n)
+            tau[:, i] = -m.jnt_stiffness[j] * (q - m.qpos_spring[m.jnt_qposadr[j]]) \
+                - m.dof_damping[m.jnt_dofadr[j]] * qd
+    return {"names": names, "theta": theta, "theta_demand": demand, "tau": tau}
+
+
 def build_runlog(res, hips_obj, summary: dict, meta: dict, window_start: float):
     """RunLog of a walk: hydraulic signals from the hips, joint demand and angle
-    as the walk scored them (MuJoCo's hip pitch at each step)."""
-    from .robot import MODEL_PATH
+    as the walk scored them (MuJoCo's hip pitch at each step), and the angle,
+    demand and torque of every joint."""
+    from .robot import SCENE_PATH
     from .runlog import JointLog, RunLog
     n = res.time.size
     joints = {}
@@ -103,8 +142,8 @@ def build_runlog(res, hips_obj, summary: dict, meta: dict, window_start: float):
         j.theta_demand = res.hip_demand[:, i].copy()
         j.theta = res.hip_actual[:, i].copy()
         joints[f"{side}_hip_pitch"] = j
-    robot = {"mjcf": str(MODEL_PATH), "qpos": res.qpos, "t3d": res.time,
-             "zmp": res.zmp}
+    robot = {"mjcf": str(SCENE_PATH), "qpos": res.qpos, "t3d": res.time,
+             "zmp": res.zmp, "joint_series": walk_joint_series(res, SCENE_PATH)}
     for key in ("contacts", "support_polygon", "t_contacts"):
         if getattr(res, key, None) is not None:
             robot[key] = getattr(res, key)

@@ -69,6 +69,7 @@ E_META_OVERVIEW = "meta/overview"        # TextDocument markdown: status, short 
 E_META_TEXT = "meta/text"                # meta/text/<key>: TextDocument per multi-line meta value
 
 CONTACT_FORCE_SCALE = 1e-3               # m of arrow per N
+FLOOR_RGBA = (0.42, 0.46, 0.5, 1.0)      # colour of planes (floors) in the 3D view
 _DEG = 180.0 / math.pi
 _NAN = float("nan")
 
@@ -99,6 +100,16 @@ SIGNALS: tuple[Signal, ...] = (
     Signal("error", ("error",), _DEG, "deg", ("demand - actual",)),
 )
 JOINT_FIELDS = tuple(JointLog.__dataclass_fields__)   # SI fields of a JointLog
+
+# Every joint of a walk (RunLog.robot["joint_series"]): angle (demand, actual)
+# and torque.  Hydraulic joints take only the torque from here (their angle is
+# in SIGNALS); the others are logged at ``joint_rate_hz``.
+JOINT_SERIES: tuple[Signal, ...] = (
+    Signal("angle", ("theta_demand", "theta"), _DEG, "deg", ("demand (deg)", "actual (deg)")),
+    Signal("torque", ("tau",), 1.0, "N m", ("torque (N m)",)),
+)
+# fixed colours, so the compact panel needs no legends
+JOINT_SERIES_COLORS = {"angle": [(150, 150, 150), (40, 110, 200)], "torque": [(220, 120, 30)]}
 
 _SAFE = re.compile(r"[^A-Za-z0-9_\-.]")
 
@@ -225,30 +236,100 @@ def _downsample(t: np.ndarray, rate_hz: float | None) -> np.ndarray:
     return idx
 
 
-def make_blueprint(kind: str, joint_names: Iterable[str]):
-    """Default layout: 3D view + run summary left, one tab per joint right
-    (pressures, poppet, mode & valves, pump speed, cylinder, angles, error)."""
+# Default eye of a walk's 3D view, world coordinates at the start (the
+# walk starts with the pelvis above the origin, 0.89 m up): 2.6 m ahead and
+# to the right of the robot, a little above it, looking at its hips.  The
+# viewer then moves the eye with the tracked entity (the pelvis).
+WALK_EYE = (2.0, -1.6, 1.1)
+WALK_LOOK = (0.0, 0.0, 0.75)
+
+
+def _hydraulic_tab(j: str):
+    e = joint_entity(j)
+    return _rrb().Vertical(
+        _ts(f"{e}/angle", f"{j}: joint angle (deg)"),
+        _ts(f"{e}/error", f"{j}: joint error (deg)"),
+        _ts(f"{e}/torque", f"{j}: joint torque (N m)"),
+        _ts(f"{e}/cylinder/force", f"{j}: cylinder force (N)"),
+        _ts(f"{e}/pressure", f"{j}: pressures (MPa)"),
+        _ts(f"{e}/poppet", f"{j}: poppet y (mm)"),
+        _ts(e, f"{j}: mode (1 = pressure), valves", [f"{e}/mode", f"{e}/valves"]),
+        _ts(f"{e}/pump", f"{j}: pump speed (rpm)"),
+        _ts(f"{e}/cylinder/x", f"{j}: cylinder x (mm)"),
+        name=str(j))
+
+
+_SHORT = (("left_", "L "), ("right_", "R "), ("_yaw", " Y"), ("_roll", " R"),
+          ("_pitch", " P"), ("_", " "))
+
+
+def _short(joint: str) -> str:
+    """Plot title of a joint, short enough for a small plot:
+    "left_ankle_pitch" -> "L ankle P" (Y, R, P: yaw, roll, pitch)."""
+    for a, b in _SHORT:
+        joint = joint.replace(a, b)
+    return joint
+
+
+def _other_joints_tab(names):
+    """Compact panel: one small plot per joint, angles (demand grey, actual
+    blue) above, torques (orange) below; no legends (fixed colours)."""
+    rrb = _rrb()
+    cols = 4
+    angles = rrb.Grid(*[_ts(joint_entity(j, "angle"), f"{_short(j)} °", legend=False)
+                        for j in names], grid_columns=cols, name="angles (deg)")
+    torques = rrb.Grid(*[_ts(joint_entity(j, "torque"), f"{_short(j)} Nm", legend=False)
+                         for j in names], grid_columns=cols, name="torques (N m)")
+    return rrb.Vertical(angles, torques, name="other joints")
+
+
+def _rrb():
     import rerun.blueprint as rrb
-    tabs = []
-    for j in joint_names:
-        e = joint_entity(j)
-        tabs.append(rrb.Vertical(
-            rrb.TimeSeriesView(origin=f"{e}/pressure", name=f"{j}: pressures (MPa)"),
-            rrb.TimeSeriesView(origin=f"{e}/poppet", name=f"{j}: poppet y (mm)"),
-            rrb.TimeSeriesView(origin=e, contents=[f"{e}/mode", f"{e}/valves"],
-                               name=f"{j}: mode (1 = pressure), valves"),
-            rrb.TimeSeriesView(origin=f"{e}/pump", name=f"{j}: pump speed (rpm)"),
-            rrb.TimeSeriesView(origin=f"{e}/cylinder/x", name=f"{j}: cylinder x (mm)"),
-            rrb.TimeSeriesView(origin=f"{e}/angle", name=f"{j}: joint angle (deg)"),
-            rrb.TimeSeriesView(origin=f"{e}/error", name=f"{j}: joint error (deg)"),
-            name=str(j)))
-    left = rrb.Vertical(
-        rrb.Spatial3DView(origin=E_WORLD, name="robot" if kind == "walk" else "bench"),
-        rrb.TextDocumentView(origin=E_META_OVERVIEW, name="run"),
-        row_shares=[3, 1])
+    return rrb
+
+
+def _ts(origin: str, name: str, contents=None, legend: bool = True):
+    rrb = _rrb()
+    kw = {} if legend else {"plot_legend": rrb.PlotLegend(visible=False)}
+    if contents is None:
+        return rrb.TimeSeriesView(origin=origin, name=name, **kw)
+    return rrb.TimeSeriesView(origin=origin, contents=contents, name=name, **kw)
+
+
+def _view3d(kind: str, track: str | None):
+    rrb = _rrb()
+    if kind != "walk" or not track:
+        return rrb.Spatial3DView(origin=E_WORLD, name="robot" if kind == "walk" else "bench")
+    eye = rrb.EyeControls3D(kind=rrb.components.Eye3DKind.Orbital, position=WALK_EYE,
+                            look_target=WALK_LOOK, eye_up=(0.0, 0.0, 1.0),
+                            tracking_entity=track)
+    return rrb.Spatial3DView(origin=E_WORLD, name="robot (follows the pelvis)",
+                             eye_controls=eye)
+
+
+def make_blueprint(kind: str, joint_names: Iterable[str], other_joints: Iterable[str] = (),
+                   track: str | None = None):
+    """Default layout: 3D view (walks: the eye frames the robot and follows
+    ``track``, the pelvis entity) + run page left; right one tab per
+    hydraulic joint (angle, error, torque, cylinder force, pressures, poppet,
+    mode & valves, pump, cylinder x) and one compact tab for the other
+    joints (angle and torque of each)."""
+    rrb = _rrb()
+    tabs = [_hydraulic_tab(j) for j in joint_names]
+    other = list(other_joints)
+    if other:
+        tabs.append(_other_joints_tab(other))
+    left = rrb.Vertical(_view3d(kind, track),
+                        rrb.TextDocumentView(origin=E_META_OVERVIEW, name="run"),
+                        row_shares=[3, 1])
     right = rrb.Tabs(*tabs) if tabs else rrb.TextDocumentView(origin=E_META_INFO)
-    return rrb.Blueprint(rrb.Horizontal(left, right, column_shares=[2, 3]),
-                         collapse_panels=True)
+    panels = [rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed")]
+    if kind == "walk":      # a walk plays on open, in a loop, the eye following it
+        panels.append(rrb.TimePanel(state="collapsed", timeline=TIMELINE,
+                                    play_state="playing", loop_mode="all"))
+    else:
+        panels.append(rrb.TimePanel(state="collapsed"))
+    return rrb.Blueprint(rrb.Horizontal(left, right, column_shares=[1, 1]), *panels)
 
 
 # ---------------------------------------------------------------- 3D: MuJoCo
@@ -296,6 +377,8 @@ class MjScene:
             size = m.geom_size[g].astype(np.float64)
             matid = int(m.geom_matid[g])
             rgba = m.mat_rgba[matid] if matid >= 0 else m.geom_rgba[g]
+            if gtype == mj.mjtGeom.mjGEOM_PLANE:
+                rgba = FLOOR_RGBA          # MuJoCo floors are textured; Rerun draws a plain slab
             if rgba[3] <= 0:
                 continue
             color = [int(round(float(c) * 255)) for c in rgba]
@@ -426,18 +509,27 @@ class _Writer:
     """Low-level: one open RecordingStream writing to a file."""
 
     def __init__(self, path: Path, kind: str, joint_names: list[str], meta: dict,
-                 window, mjcf=None):
+                 window, mjcf=None, series_joints=()):
         import rerun as rr
         self.rr = rr
         self.kind = kind
         self.meta = dict(meta or {})
         self.joint_names = list(joint_names)
+        self.series_joints = list(series_joints)      # every joint with angle / torque
+        self.other_joints = [j for j in self.series_joints if j not in self.joint_names]
         self.scene = MjScene(mjcf) if mjcf else None
         self.fourbar = _bench_fourbar(self.meta) if kind == "bench" else None
         self.rec = rr.RecordingStream(APP_ID, send_properties=False)
-        self.rec.save(str(path), default_blueprint=make_blueprint(kind, self.joint_names))
+        bp = make_blueprint(kind, self.joint_names, self.other_joints, track=self._root_entity())
+        self.rec.save(str(path), default_blueprint=bp)
         self.window = window
         self._static(window)
+
+    def _root_entity(self) -> str | None:
+        """Entity of the model's first moving body (the pelvis), for the eye."""
+        if self.scene is None or not self.scene.moving:
+            return None
+        return f"{E_BODIES}/{self.scene.body_names[self.scene.moving[0]]}"
 
     # -- static part
     def _static(self, window) -> None:
@@ -463,6 +555,13 @@ class _Writer:
             for s in SIGNALS:
                 rec.log(joint_entity(j, s.path), rr.SeriesLines(names=list(s.names)),
                         static=True)
+        for j in self.series_joints:
+            for s in JOINT_SERIES:
+                if j in self.joint_names and s.path == "angle":
+                    continue                         # SIGNALS' angle: already named
+                rec.log(joint_entity(j, s.path),
+                        rr.SeriesLines(names=list(s.names), colors=JOINT_SERIES_COLORS[s.path]),
+                        static=True)
         rec.log(E_TIME, rr.SeriesLines(names=["t (s)"], visible_series=[False]), static=True)
 
     def log_run_info(self, window, extra: dict | None = None) -> None:
@@ -472,6 +571,9 @@ class _Writer:
                 "joints": {j: joint_entity(j) for j in self.joint_names},
                 "signals": {s.path: {"fields": list(s.fields), "unit": s.unit,
                                      "scale_from_si": s.scale} for s in SIGNALS},
+                "other_joints": {j: joint_entity(j) for j in self.other_joints},
+                "joint_series": {s.path: {"fields": list(s.fields), "unit": s.unit,
+                                          "scale_from_si": s.scale} for s in JOINT_SERIES},
                 **(extra or {})}
         self.rec.log(E_META_RUN, self.rr.TextDocument(_json(info)), static=True)
 
@@ -516,6 +618,28 @@ class _Writer:
                 else:
                     v = arr[:, [col[f] for f in s.fields]]
                 v = np.ascontiguousarray(v * s.scale, dtype=np.float64)
+                rec.send_columns(joint_entity(name, s.path), indexes=idx,
+                                 columns=[self._scalar_column(v.ravel(), len(s.fields))])
+
+    def joint_series_columns(self, t: np.ndarray, series: dict, rate_hz: float) -> None:
+        """Angle / torque of every joint in ``series`` (names, theta,
+        theta_demand, tau: (n, nj) SI arrays on ``t``): hydraulic joints
+        their torque at the full rate, the others both at ``rate_hz``."""
+        rr, rec = self.rr, self.rec
+        t = np.asarray(t, dtype=np.float64)
+        if len(t) == 0:
+            return
+        full = [rr.TimeColumn(TIMELINE, duration=_ns(t))]
+        sel = _downsample(t, rate_hz)
+        slow = [rr.TimeColumn(TIMELINE, duration=_ns(t[sel]))]
+        for i, name in enumerate(series["names"]):
+            hyd = name in self.joint_names
+            rows, idx = (slice(None), full) if hyd else (sel, slow)
+            for s in JOINT_SERIES:
+                if hyd and s.path == "angle":
+                    continue
+                v = np.stack([np.asarray(series[f], np.float64)[rows, i] for f in s.fields], 1)
+                v = np.ascontiguousarray(v * s.scale)
                 rec.send_columns(joint_entity(name, s.path), indexes=idx,
                                  columns=[self._scalar_column(v.ravel(), len(s.fields))])
 
@@ -631,9 +755,13 @@ def _chmod_default(path) -> None:
         pass
 
 
-def record_run(log: RunLog, path, *, pose_rate_hz: float = 50.0) -> dict:
+def record_run(log: RunLog, path, *, pose_rate_hz: float = 50.0,
+               joint_rate_hz: float = 200.0) -> dict:
     """Write ``log`` as a Rerun recording at ``path`` (atomically: temp file,
-    then rename).  3D poses at ``pose_rate_hz`` (<= 0: every frame).
+    then rename).  3D poses at ``pose_rate_hz`` (<= 0: every frame); the
+    angle and torque of the non-hydraulic joints (``log.robot["joint_series"]``:
+    ``names`` and (n, nj) arrays ``theta``, ``theta_demand``, ``tau`` in rad
+    and N m on ``log.t``, NaN where a joint has none) at ``joint_rate_hz``.
     A log whose ``meta["interrupted"]`` is true is marked interrupted.
     Returns ``{"path": str, "bytes": int}``."""
     t = np.asarray(log.t, dtype=np.float64)
@@ -641,11 +769,15 @@ def record_run(log: RunLog, path, *, pose_rate_hz: float = 50.0) -> dict:
     mats = {name: _joint_matrix(j, n) for name, j in log.joints.items()}
     robot = log.robot or {}
     mjcf = robot.get("mjcf")
+    series = robot.get("joint_series")
     with atomic_path(path) as tmp:
-        w = _Writer(tmp, log.kind, list(log.joints), log.meta, log.window, mjcf=mjcf)
+        w = _Writer(tmp, log.kind, list(log.joints), log.meta, log.window, mjcf=mjcf,
+                    series_joints=series["names"] if series else ())
         try:
             w.log_summary(log.summary)
             w.joint_columns(t, mats)
+            if series:
+                w.joint_series_columns(t, series, joint_rate_hz)
             if robot:
                 tf = _frames_of(robot, t)
                 sel = _downsample(tf, pose_rate_hz)
