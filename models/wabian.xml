@@ -74,7 +74,11 @@ Keyframe `home`: the walk's start posture (hip pitch 0.0341, knee 0.0698,
 ankle pitch 0.0357 rad), pelvis 0.8876 m, soles on the floor. The position
 servos hold it (their ctrl = the joint angles); the hip pitch motors are
 torque inputs and need a controller to hold the trunk (the walk's hip
-actuator, or a PD).
+actuator, or a PD). Start from `home`, not qpos0: at qpos0 (straight legs,
+pelvis at the body position 0.88 m) the soles are 8 mm in the floor. Raising
+the body position would move qpos0 and with it MuJoCo's constants computed
+there (body_invweight0, in the last bits), and the walk would no longer be
+bit-identical to the results measured with this model.
 
 Control limits: every actuator is ctrllimited. Position servos: set-point
 within the joint range (inheritrange). Hip pitch motors: +-600 Nm, above
