@@ -21,6 +21,7 @@ COMMANDS = {
     "make-data": ("hydrobiped.cmd_make_data", "write a synthetic measured dataset"),
     "diagnose": ("hydrobiped.cmd_diagnose", "find what the model gets wrong on measured data"),
     "review": ("hydrobiped.cmd_review", "summarise a Rerun .rrd recording"),
+    "sweep": ("hydrobiped.cmd_sweep", "run a study (sweeps, Monte Carlo, gain search) on Ray"),
 }
 
 

@@ -176,7 +176,7 @@ def _tune(args) -> int:
     """Sweep eq. 11's V0/K over the paper's range on sine-0.25."""
     from . import experiments as ex
     model, _, _ = _models(args)
-    out = ex.tune_v0k(model=model, progress=ex.stderr_progress)
+    out = ex.tune_v0k(model=model, progress=ex.stderr_progress, workers=None)  # Ray, all cores
     if args.json:
         print(json.dumps(out, indent=2))
         return 0
@@ -193,7 +193,7 @@ def _robust(args) -> int:
     from . import experiments as ex
     model, _, _ = _models(args)
     out = ex.robustness(samples=args.samples, seed=args.seed or 1, model=model,
-                        progress=ex.stderr_progress)
+                        progress=ex.stderr_progress, workers=None)  # Ray, all cores
     if args.json:
         print(json.dumps(out, indent=2))
         return 0

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import math
 import sys
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -232,28 +231,12 @@ V0K_RANGE = (56.8, 160.9)   # mm^3/MPa, the paper's a-priori range
 
 
 def tune_v0k(values=None, case: str = "sine-0.25", controller: str = "proposed",
-             model: Model | None = None, progress=None) -> dict:
+             model: Model | None = None, progress=None, workers: int | None = 0) -> dict:
     """Sweep eq. 11's V0/K (mm^3/MPa) on ``case``; returns the error curve
-    and the value with the least maximum error."""
-    from .params import load_model
-    model = model or load_model()
-    base = load_controller_params()
-    if values is None:
-        values = np.round(np.linspace(V0K_RANGE[0], V0K_RANGE[1], 12), 1)
-    curve = []
-    for i, v in enumerate(values):
-        p = base.replace(**{"pressure_mode.v0_over_k": float(v) * 1e-15})
-        r = run_case(case, controller, model=model, params=p)
-        curve.append({"v0_over_k_mm3_per_mpa": float(v),
-                      "max_err_deg": r.summary["max_err_deg"],
-                      "rms_err_deg": r.summary["rms_err_deg"]})
-        if progress:
-            progress(f"tune-v0k {i + 1}/{len(values)}: V0/K {v:.1f} -> max "
-                     f"{r.summary['max_err_deg']:.3f} deg")
-    best = min(curve, key=lambda c: c["max_err_deg"])
-    return {"case": case, "controller": controller, "curve": curve,
-            "optimum_v0_over_k_mm3_per_mpa": best["v0_over_k_mm3_per_mpa"],
-            "optimum_max_err_deg": best["max_err_deg"], "paper_optimum": 86.7}
+    and the value with the least maximum error.  Runs ``studies/v0k.toml``
+    (:mod:`hydrobiped.study`; ``workers=0``: in this process, else on Ray)."""
+    from .study.builtin import tune_v0k as run
+    return run(values, case, controller, model, progress, workers)
 
 
 def mismatch_sample(model: Model, rng: np.random.Generator, spread: float = 0.3,
@@ -272,38 +255,13 @@ def mismatch_sample(model: Model, rng: np.random.Generator, spread: float = 0.3,
 
 def robustness(samples: int = 20, seed: int = 1, cases=tuple(PAPER),
                controllers=CONTROLLER_NAMES, model: Model | None = None,
-               progress=None) -> dict:
+               progress=None, workers: int | None = 0) -> dict:
     """Errors under plant/controller mismatch over ``samples`` seeded samples
-    (:func:`mismatch_sample`): per case and controller the median and worst
-    maximum error and RMS error."""
-    from .params import load_model
-    model = model or load_model()
-    rng = np.random.default_rng(seed)
-    draws = [mismatch_sample(model, rng) for _ in range(samples)]
-    res = {c: {k: [] for k in controllers} for c in cases}
-    rms = {c: {k: [] for k in controllers} for c in cases}
-    t0 = time.perf_counter()
-    for i, (plant, sens) in enumerate(draws):
-        for c in cases:
-            for k in controllers:
-                r = run_case(c, k, model=plant, ctrl_model=model, sensor_model=sens,
-                             seed=seed * 1000 + i)
-                res[c][k].append(r.summary["max_err_deg"])
-                rms[c][k].append(r.summary["rms_err_deg"])
-        if progress:
-            progress(f"robustness sample {i + 1}/{samples} "
-                     f"({time.perf_counter() - t0:.0f} s)")
-    out = {}
-    for c in cases:
-        out[c] = {}
-        for k in controllers:
-            a, b = np.array(res[c][k]), np.array(rms[c][k])
-            out[c][f"{k}_max_err_deg_median"] = float(np.median(a))
-            out[c][f"{k}_max_err_deg_worst"] = float(np.max(a))
-            out[c][f"{k}_rms_err_deg_median"] = float(np.median(b))
-            out[c][f"{k}_rms_err_deg_worst"] = float(np.max(b))
-    return {"samples": samples, "seed": seed, "spread": 0.3, "pressure_noise_mpa": 0.02,
-            "cases": out}
+    (the draws of :func:`mismatch_sample`): per case and controller the median
+    and worst maximum error and RMS error.  Runs ``studies/robustness.toml``
+    (:mod:`hydrobiped.study`; ``workers=0``: in this process, else on Ray)."""
+    from .study.builtin import robustness as run
+    return run(samples, seed, cases, controllers, model, progress, workers)
 
 
 def stderr_progress(msg: str) -> None:
