@@ -19,7 +19,8 @@ __all__ = ["connect", "disconnect"]
 
 
 def connect(workers: int | None, address: str | None) -> bool:
-    """Start or join Ray; True when a local instance was started here."""
+    """Start or join Ray; True when a local instance was started here.  Call
+    it before anything imports ``ray`` (Ray reads these settings at import)."""
     os.environ.setdefault("RAY_AUTH_MODE", "token")
     if address is None:
         os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")

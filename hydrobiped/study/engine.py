@@ -50,6 +50,7 @@ def make_row(study: Study, s: Sample, metrics: dict | None, error: str | None,
            "what": s.inputs["what"], "case": s.inputs["case"],
            "controller": s.inputs["controller"], "file": s.inputs["file"],
            "draw": s.inputs["draw"], "seed": s.inputs["seed"]}
+    row.update(s.inputs["fixed"])
     row.update(s.inputs["params"])
     for m in study.metrics:
         v = None if metrics is None else metrics.get(m)
@@ -110,8 +111,8 @@ def _serial(run: StudyRun, todo: list, store, bar, on_row) -> None:
 
 def _on_ray(run: StudyRun, todo: list, store, bar, on_row, workers, address) -> None:
     from .cluster import connect, disconnect
-    import ray
     local = connect(workers, address)
+    import ray
     try:
         run.nodes = len([n for n in ray.nodes() if n.get("Alive")])
         cpus = int(ray.cluster_resources().get("CPU", 1))

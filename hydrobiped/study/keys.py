@@ -96,7 +96,7 @@ def _set_field(obj, target: Target, value: float, relative: bool, where: str):
         cur = getattr(obj, target.attr)
         return dataclasses.replace(obj, **{target.attr: type(cur)(value)})
     from ..params import section_from
-    return section_from(f"{where}: {target.key}", type(obj), {_field_key(f): value}, obj)
+    return section_from(f"{where}: [{target.section}]", type(obj), {_field_key(f): value}, obj)
 
 
 def apply(base, kind: str, changes, where: str):

@@ -120,7 +120,6 @@ def _shipped_rows(study: Study, ctrl: str, shipped: dict, store: RowStore, versi
 
 def run_tune(study: Study, out, workers=None, address=None) -> dict:
     """Tune every controller of the study; returns best and shipped per controller."""
-    import ray
     from .cluster import connect, disconnect
     study = prepare(study)
     out = Path(out)
@@ -135,6 +134,7 @@ def run_tune(study: Study, out, workers=None, address=None) -> dict:
            "criterion": f"sum over {', '.join(study.cases)} of {study.tune.metric}",
            "controllers": [], "interrupted": False}
     started = connect(workers, address)
+    import ray
     try:
         cpus = max(1, int(ray.cluster_resources().get("CPU", 1)))
         for ctrl in study.controllers:
