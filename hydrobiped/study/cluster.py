@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import os
 
+from ..errors import UserError
+
 __all__ = ["connect", "disconnect"]
 
 
@@ -34,7 +36,16 @@ def connect(workers: int | None, address: str | None) -> bool:
         ray.init(num_cpus=workers or os.cpu_count() or 1, _node_ip_address="127.0.0.1",
                  include_dashboard=False, **kw)
         return True
-    ray.init(address=address, **kw)
+    try:
+        ray.init(address=address, **kw)
+    except ray.exceptions.AuthenticationError:
+        raise UserError(f"--address {address}: the cluster refused this machine's token "
+                        "(set RAY_AUTH_TOKEN, or copy the output of `ray get-auth-token` on "
+                        "the head to ~/.ray/auth_token)") from None
+    except (ConnectionError, ValueError, TimeoutError) as exc:
+        raise UserError(f"--address {address}: cannot connect to a Ray cluster there "
+                        f"({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})"
+                        ) from None
     return True
 
 
