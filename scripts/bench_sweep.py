@@ -12,6 +12,8 @@ import dataclasses
 import os
 import time
 
+import numpy as np
+
 from hydrobiped.study import load_study, studies_dir
 from hydrobiped.study.engine import run_study
 
@@ -34,6 +36,13 @@ def main() -> None:
         rows[w] = [(r["key"], r["max_err_deg"], r["rms_err_deg"]) for r in run.rows]
         print(f"{w} worker(s): {len(run.rows)} runs in {times[w]:.1f} s "
               f"(load average {os.getloadavg()[0]:.2f})", flush=True)
+    last = run.rows
+    for c in st.cases:
+        cells = []
+        for k in st.controllers:
+            v = sorted(r["max_err_deg"] for r in last if r["case"] == c and r["controller"] == k)
+            cells.append(f"{k} {float(np.median(v)):.2f}/{v[-1]:.2f}")
+        print(f"  {c}: max error median/worst deg: " + ", ".join(cells))
     w1, w2 = a.workers
     same = rows[w1] == rows[w2]
     print(f"speed-up {w2} vs {w1} workers: {times[w1] / times[w2]:.2f}x "

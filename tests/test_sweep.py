@@ -222,7 +222,7 @@ controller = "proposed"
              "pfcv.friction_n": f, "max_err_deg": m * f, "rms_err_deg": f}
             for m in (10.0, 20.0) for f in (0.5, 1.0, 2.0)]
     groups = summarise(st, rows)
-    assert len(groups) == 6 and groups[-1]["max_err_deg_worst"] == 40.0
+    assert len(groups) == 6 and groups[-1]["max_err_deg_max"] == 40.0
     assert "max_err_deg_median" in format_table(st, groups)
     files = plot_study(st, rows, tmp_path)
     assert len(files) == 3 and all(os.path.getsize(f) > 1000 for f in files)

@@ -1,5 +1,5 @@
 """What a study's rows say: groups (every axis but the random draws and the
-seeds), per metric the median and the worst value; plots as PNG."""
+seeds), per metric the median and the maximum; plots as PNG."""
 
 from __future__ import annotations
 
@@ -35,13 +35,13 @@ def _stat(values: list) -> dict:
             return {}
         n = len(fin)
         med = fin[n // 2] if n % 2 else 0.5 * (fin[n // 2 - 1] + fin[n // 2])
-        return {"median": med, "worst": fin[-1]}
+        return {"median": med, "max": fin[-1]}
     return {"values": ", ".join(f"{k} x{c}" for k, c in Counter(map(str, vals)).most_common())}
 
 
 def summarise(study, rows: list[dict]) -> list[dict]:
     """One dict per group: the group's axis values, n, failed, and per metric
-    ``METRIC_median`` / ``METRIC_worst`` (numbers), ``METRIC_count_true``
+    ``METRIC_median`` / ``METRIC_max`` (numbers), ``METRIC_count_true``
     (flags) or ``METRIC_values`` (names)."""
     cols = group_axes(study)
     groups: dict[tuple, list] = {}
