@@ -110,23 +110,35 @@ def plot_study(study, rows: list[dict], out_dir) -> list[str]:
     written = []
     split = _series(study, rows)
     for col, label in _numeric_inputs(study):
-        fig, ax = plt.subplots(figsize=(6.4, 4.2))
-        for lab, rs in split.items():
-            xs = [r[col] for r in rs]
-            ys = [r[m] for r in rs]
-            ax.plot(xs, ys, "o" if study.draws else "o-", ms=4, label=lab, alpha=0.8)
-        ax.set_xlabel(label)
-        ax.set_ylabel(m)
-        ax.set_title(f"{study.name}: {m} vs {col}")
-        ax.grid(alpha=0.3)
-        if len(split) > 1:
-            ax.legend(fontsize=7)
+        fig = _scatter(study, rows, col, label, m, plt)
         written.append(_save(fig, out / f"{m}_vs_{col}.png", atomic_path, plt))
     keys = [a.target.key for a in study.grid]
     for a, b in itertools.combinations(keys, 2):
         for lab, rs in split.items():
             written.append(_heatmap(study, rs, a, b, m, lab, out, atomic_path, plt))
     return written
+
+
+def _scatter(study, rows, col, label, m, plt):
+    """One panel per case (bench), one series per controller."""
+    ok = [r for r in rows if r["status"] == "ok" and isinstance(r.get(m), (int, float))]
+    panels = sorted({r.get("case") for r in ok}, key=lambda c: (c is None, str(c))) or [None]
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels) + 1.0, 3.8),
+                             squeeze=False, sharey=False)
+    for ax, case in zip(axes[0], panels):
+        sub = [r for r in ok if r.get("case") == case]
+        ctrls = study.controllers if study.what != "diagnose" else (None,)
+        for i, ctrl in enumerate(ctrls):       # the same colour per controller everywhere
+            rs = sorted((r for r in sub if r.get("controller") == ctrl), key=lambda r: r[col])
+            ax.plot([r[col] for r in rs], [r[m] for r in rs], "o" if study.draws else "o-",
+                    ms=4, alpha=0.8, color=f"C{i}", label=str(ctrl or study.name))
+        ax.set_xlabel(label)
+        ax.set_title(str(case or study.name), fontsize=10)
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel(m)
+    axes[0][-1].legend(fontsize=8, loc="center left", bbox_to_anchor=(1.02, 0.5))
+    fig.suptitle(f"{study.name}: {m} vs {col}", fontsize=11)
+    return fig
 
 
 def _save(fig, path, atomic_path, plt) -> str:
