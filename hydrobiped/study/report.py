@@ -165,9 +165,11 @@ def _heatmap(study, rows, a, b, m, lab, out, atomic_path, plt) -> str:
     ax.set_yticks(range(len(xb)), [f"{v:g}" for v in xb])
     ax.set_xlabel(a)
     ax.set_ylabel(b)
+    mid = np.nanmean([np.nanmin(z), np.nanmax(z)])
     for (i, j), v in np.ndenumerate(z):
-        if np.isfinite(v):
-            ax.text(j, i, f"{v:.2f}", ha="center", va="center", fontsize=7, color="w")
+        if np.isfinite(v):       # dark text on the light (high) end of viridis
+            ax.text(j, i, f"{v:.2f}", ha="center", va="center", fontsize=7,
+                    color="k" if v > mid else "w")
     fig.colorbar(im, ax=ax, label=f"{m} (median over the other axes)")
     ax.set_title(f"{study.name}: {lab}")
     safe = lab.replace(" / ", "_").replace(" ", "_")
