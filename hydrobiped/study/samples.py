@@ -11,6 +11,7 @@ the sample (``[seeds] per_sample = M``: seed = ``[random] seed`` * M + i).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import itertools
 import json
@@ -117,12 +118,21 @@ def expand(study: Study) -> list[Sample]:
             params = {a.target.key: v for a, v in zip(study.grid, combo)}
             params.update({d.target.key: v for d, v in zip(study.draws, drawn)})
             inputs = {**common, "draw": i if study.draws else None, "seed": seed,
-                      "case": case, "controller": ctrl, "file": f, "params": params,
+                      "case": case, "controller": ctrl, "file": f,
+                      "file_sha256": _file_hash(f), "params": params,
                       "relative": sorted(d.target.key for d in study.draws if d.relative)}
             out.append(Sample(len(out), inputs, sample_key(inputs)))
     if not out:
         raise UserError(f"{study.path}: the study has no samples")
     return out
+
+
+@functools.lru_cache(maxsize=None)
+def _file_hash(path: str | None) -> str | None:
+    """A dataset's content hash: a changed file at the same path is a new input."""
+    if path is None:
+        return None
+    return hashlib.sha256(open(path, "rb").read()).hexdigest()[:16]
 
 
 def sample_key(inputs: dict) -> str:

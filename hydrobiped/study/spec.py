@@ -326,6 +326,9 @@ def study_from_dict(data: dict, where: str = "<study>") -> Study:
     kw.update(_random_section(f"{where}: [random]", _table(where, data, "random"), what))
     kw.update(_seeds_section(f"{where}: [seeds]", _table(where, data, "seeds")))
     if "tune" in data:
+        if kw["grid"] or kw["draws"]:
+            raise UserError(f"{where}: a [tune] study searches [tune.space]; it takes no "
+                            "[grid] or [random.draw]")
         kw["tune"] = _tune_section(f"{where}: [tune]", _table(where, data, "tune"), what)
     name = data.get("name", Path(where).stem)
     if not isinstance(name, str) or not name:
