@@ -268,3 +268,11 @@ seed = 0
     assert c["best_criterion"] <= c["shipped_criterion"]
     tab = RowStore(tmp_path / "out").read()
     assert tab.num_rows == 3 and 90.0 in tab.column("feedback.kp_per_s").to_pylist()
+
+
+def test_readme_example_study_parses(tmp_path):
+    from pathlib import Path
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    block = text.split("**Study file.**", 1)[1].split("```toml", 1)[1].split("```", 1)[0]
+    st = _study(tmp_path, block, "example.toml")
+    assert len(expand(st)) == 20 * 2 * 12 * 3 * 2 * 2
