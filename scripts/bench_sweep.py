@@ -34,7 +34,9 @@ def main() -> None:
         run = run_study(st, None, workers=w)
         times[w] = time.perf_counter() - t0
         rows[w] = [(r["key"], r["max_err_deg"], r["rms_err_deg"]) for r in run.rows]
-        print(f"{w} worker(s): {len(run.rows)} runs in {times[w]:.1f} s "
+        cpu = sum(r["cpu_time_s"] for r in run.rows)
+        print(f"{w} worker(s): {len(run.rows)} runs in {times[w]:.1f} s; the runs' CPU time "
+              f"{cpu:.1f} s = {cpu / times[w]:.2f} cores busy on average "
               f"(load average {os.getloadavg()[0]:.2f})", flush=True)
     last = run.rows
     for c in st.cases:

@@ -44,7 +44,7 @@ class StudyRun:
 
 
 def make_row(study: Study, s: Sample, metrics: dict | None, error: str | None,
-             wall: float, version: str, node: str) -> dict:
+             wall: float, version: str, node: str, cpu: float = float("nan")) -> dict:
     row = {"study": study.name, "sample": s.index, "key": s.key, "code_version": version,
            "status": "ok" if error is None else "failed", "error": error,
            "what": s.inputs["what"], "case": s.inputs["case"],
@@ -55,7 +55,7 @@ def make_row(study: Study, s: Sample, metrics: dict | None, error: str | None,
     for m in study.metrics:
         v = None if metrics is None else metrics.get(m)
         row[m] = v
-    row.update({"wall_time_s": wall, "node_id": node, "pid": os.getpid(),
+    row.update({"wall_time_s": wall, "cpu_time_s": cpu, "node_id": node, "pid": os.getpid(),
                 "finished_at": time.time()})
     return row
 
@@ -63,7 +63,7 @@ def make_row(study: Study, s: Sample, metrics: dict | None, error: str | None,
 def run_one(study: Study, s: Sample, node: str = "local") -> dict:
     """One sample as a row; an exception becomes a failed row."""
     from .runners import run_sample
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
         metrics, err = run_sample(study, s), None
     except Exception as exc:       # recorded, the study goes on
@@ -71,7 +71,8 @@ def run_one(study: Study, s: Sample, node: str = "local") -> dict:
         tb = traceback.extract_tb(exc.__traceback__)
         at = f" (at {os.path.basename(tb[-1].filename)}:{tb[-1].lineno})" if tb else ""
         err = f"{type(exc).__name__}: {exc}{at}"
-    return make_row(study, s, metrics, err, time.perf_counter() - t0, code_version(), node)
+    return make_row(study, s, metrics, err, time.perf_counter() - t0, code_version(), node,
+                    time.process_time() - c0)
 
 
 def _batch_task(study: Study, batch: list) -> list:
