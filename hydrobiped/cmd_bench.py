@@ -211,7 +211,8 @@ def _tune(args) -> int:
     from . import experiments as ex
     model, _, _ = _models(args)
     with Progress("tune-v0k", 12, quiet=args.quiet) as prog:
-        out = ex.tune_v0k(model=model, controller=args.controller, progress=prog.counted)
+        out = ex.tune_v0k(model=model, controller=args.controller, progress=prog.counted,
+                          workers=None)     # Ray, all cores
     if args.json:
         print_json(out)
         return 0
@@ -231,7 +232,7 @@ def _robust(args) -> int:
     kw = {} if args.seed is None else {"seed": args.seed}    # default: the study's own
     with Progress("robustness", args.samples, quiet=args.quiet) as prog:
         out = ex.robustness(samples=args.samples, model=model, controllers=names,
-                            progress=prog.counted, **kw)
+                            progress=prog.counted, workers=None, **kw)   # Ray, all cores
     if args.json:
         print_json(out)
         return 0
