@@ -482,8 +482,9 @@ def _pressure_flow(CP, PP, CS, direction, q_in, u_in, y, pa, pb, pc, pr):
         p_in, p_act, p_suc = pr, pa, pb
     r = q_in / (CP[C_CDAV] * u_in)
     p_d = 0.5 * CP[C_RHO] * r * r + p_in
-    p_min = p_suc + CP[C_SWITCH_DP]
-    p_d = p_min if p_d < p_min else p_d
+    if CP[C_SWITCH_DP] > 0.0:       # the minimum switching pressure
+        p_min = p_suc + CP[C_SWITCH_DP]
+        p_d = p_min if p_d < p_min else p_d
     q = q_in + CP[C_CGAIN] * (p_d - p_act)
     if CP[C_KIND] == KIND_IMPROVED:
         # PFCV leak feed-forward: predicted flow of the open discharge port

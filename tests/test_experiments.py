@@ -1,17 +1,16 @@
-"""Bench experiments: the paper's Section III table, against fixed figures.
+"""Bench experiments: the paper's Section III comparison, the outer loop's
+damping, and what the drive is asked (docs/control.md).
 
-Reference figures measured on this implementation (max error, deg; nominal
-model, models/controller.toml):
+Reference figures measured on this implementation (``hydrobiped bench all
+--json``; max error, deg; nominal model, models/controller.toml):
 
-    case       baseline  proposed  improved   paper baseline / proposed
-    sine-0.25    1.58      0.93      0.53      2.8 / 0.8
-    sine-0.5     2.66      2.61      2.50      2.4 / 0.9
-    walking      1.33      0.82      0.58      4.1 / 1.6
+    case       baseline  proposed  improved   ideal-PFCV baseline   paper
+    sine-0.25    7.13      1.89      1.10          2.03             2.8 / 0.8
+    sine-0.5     7.51      1.28      0.60          1.99             2.4 / 0.9
+    walking      8.48      2.51      1.83          1.95             4.1 / 1.6
 
-(improved = PFCV leak feed-forward + load-compression feed-forward)
-
-Targets of issue 3 that this model misses are kept as strict xfail tests
-with the measured number in the reason (never loosened).
+Targets that this model misses are strict xfail tests with the measured
+number in the reason (never loosened).
 """
 import math
 
@@ -19,19 +18,28 @@ import numpy as np
 import pytest
 
 from hydrobiped import experiments as ex
+from hydrobiped.actuation import turning_points
 from hydrobiped.params import load_model
 
 MEASURED = {  # (baseline, proposed, improved) max error, deg
-    "sine-0.25": (1.58, 0.93, 0.53),
-    "sine-0.5": (2.66, 2.61, 2.50),
-    "walking": (1.33, 0.82, 0.58),
+    "sine-0.25": (7.13, 1.89, 1.10),
+    "sine-0.5": (7.51, 1.28, 0.60),
+    "walking": (8.48, 2.51, 1.83),
 }
 TOL = 1.05  # regression margin over the measured figure
+SLEW = 50000.0
 
 
 @pytest.fixture(scope="module")
-def table():
-    return ex.bench_all()["cases"]
+def result():
+    runs = {}
+    out = ex.bench_all(keep_runs=runs)
+    return out, runs
+
+
+@pytest.fixture(scope="module")
+def table(result):
+    return result[0]["cases"]
 
 
 @pytest.mark.parametrize("case", list(MEASURED))
@@ -43,42 +51,125 @@ def test_errors_do_not_regress(table, case):
 
 
 @pytest.mark.parametrize("case", list(MEASURED))
-def test_baseline_same_order_as_paper(table, case):
-    assert 1.0 <= table[case]["baseline_max_err_deg"] <= 6.0
-
-
-@pytest.mark.parametrize("case", list(MEASURED))
-def test_proposed_beats_baseline(table, case):
-    e = table[case]
-    assert e["proposed_max_err_deg"] < e["baseline_max_err_deg"]
-    assert e["improved_max_err_deg"] < e["proposed_max_err_deg"]
-
-
-def test_walking_proposed_at_or_below_paper(table):
-    assert table["walking"]["proposed_max_err_deg"] <= 1.6
-
-
-@pytest.mark.xfail(strict=True, reason="target missed: proposed cuts the baseline by "
-                   "41 % (sine-0.25), 2 % (sine-0.5), 38 % (walking), not 55 %")
-@pytest.mark.parametrize("case", list(MEASURED))
-def test_target_proposed_cuts_55_percent(table, case):
+def test_proposed_cuts_baseline_by_55_percent(table, case):
+    """Target: the proposed controller at least 55 % below the baseline
+    (measured 73 / 83 / 70 %)."""
     e = table[case]
     assert e["proposed_max_err_deg"] <= 0.45 * e["baseline_max_err_deg"]
 
 
-@pytest.mark.xfail(strict=True, reason="target missed: proposed 0.93 deg (sine-0.25) and "
-                   "2.61 deg (sine-0.5) vs paper 0.8 / 0.9")
-@pytest.mark.parametrize("case", ["sine-0.25", "sine-0.5"])
-def test_target_proposed_at_or_below_paper_sines(table, case):
-    assert table[case]["proposed_max_err_deg"] <= ex.PAPER[case][1]
+@pytest.mark.parametrize("case", list(MEASURED))
+def test_improved_beats_proposed(table, case):
+    e = table[case]
+    assert e["improved_max_err_deg"] < e["proposed_max_err_deg"]
 
 
-@pytest.mark.xfail(strict=True, reason="target missed: improved beats proposed on walking "
-                   "by 29.6 % (0.579 vs 0.822 deg), not 30 %")
+@pytest.mark.xfail(strict=True, reason="target missed: the improved controller is 27 % "
+                   "below the proposed one on walking (1.83 vs 2.51 deg), not 30 %")
 def test_target_improved_30_percent_on_walking(table):
     e = table["walking"]
     assert e["improved_max_err_deg"] <= 0.7 * e["proposed_max_err_deg"]
 
+
+@pytest.mark.xfail(strict=True, reason="target missed: with a damping ratio >= 0.3 that "
+                   "survives a 10 ms motor lag, the flow-control baseline has 7.1 / 7.5 / "
+                   "8.5 deg (target 1.5-6 deg; paper 2.8 / 2.4 / 4.1)")
+@pytest.mark.parametrize("case", list(MEASURED))
+def test_target_baseline_in_paper_range(table, case):
+    assert 1.5 <= table[case]["baseline_max_err_deg"] <= 6.0
+
+
+@pytest.mark.xfail(strict=True, reason="stretch target missed: proposed 1.9 / 1.3 / 2.5 deg "
+                   "vs paper 0.8 / 0.9 / 1.6")
+@pytest.mark.parametrize("case", list(MEASURED))
+def test_stretch_proposed_at_or_below_paper(table, case):
+    assert table[case]["proposed_max_err_deg"] <= ex.PAPER[case][1]
+
+
+@pytest.mark.parametrize("case", list(MEASURED))
+def test_ideal_pfcv_shows_the_poppet_share(result, case):
+    """The baseline on an ideal PFCV (light, frictionless poppet in plant and
+    predictor) keeps only the loop's own error: measured 2.0 / 2.0 / 2.0 deg,
+    about a quarter of the baseline's."""
+    out = result[0]
+    ideal = out["ideal_pfcv"][case]["baseline_max_err_deg"]
+    assert ideal < 0.35 * out["cases"][case]["baseline_max_err_deg"]
+    assert ideal > out["cases"][case]["improved_max_err_deg"] * 0.5   # a real loop error
+
+
+# -- the drive a real motor-pump can be -------------------------------------------
+
+@pytest.mark.parametrize("case", list(MEASURED))
+@pytest.mark.parametrize("name", ex.CONTROLLER_NAMES)
+def test_actuation_limits(table, case, name):
+    """At most 2 pump reversals and 1 completed PFCV switch per demand
+    reversal, at the speed limit at most 1 % of the time, slew-limited
+    command (measured: 1-2 reversals, 0.75-1 switches, 0 % at the limit)."""
+    a = table[case]["actuation"][name]
+    assert a["pump_reversals_per_demand_reversal"] <= 2.0
+    assert a["pfcv_switches_per_demand_reversal"] <= 1.0
+    assert a["speed_limit_fraction"] <= 0.01
+    assert a["max_cmd_slew_rpm_per_s"] <= SLEW * (1 + 1e-9)
+    if name == "baseline":
+        assert a["pressure_mode_fraction"] == 0.0
+
+
+@pytest.mark.parametrize("case", list(MEASURED))
+def test_one_pressure_mode_cycle_per_demand_reversal(result, case):
+    """Fig. 5 latched: pressure mode is entered at most once per demand
+    reversal, and the pump command's slew is what the drive allows."""
+    runs = result[1][case]
+    for name in ("proposed", "improved"):
+        r = runs[name]
+        j = r.joints["hip"]
+        sel = (r.t >= r.window[0]) & (r.t <= r.window[1])
+        entries = int(np.count_nonzero(np.diff(j.mode[sel].astype(int)) == 1))
+        reversals = turning_points(j.theta_demand[sel], math.radians(0.1))
+        assert 1 <= entries <= reversals, name
+        dn = np.abs(np.diff(j.pump_speed_cmd)) / np.diff(r.t)
+        assert dn.max() <= SLEW * (1 + 1e-9)
+
+
+def test_outer_loop_damping_ratio():
+    """The baseline's step responses (2 deg steps towards the seated port, at
+    +10 and -10 deg) overshoot no more than a second-order loop with a damping
+    ratio of 0.3; measured: no overshoot on the nominal bench (ratio 1.0), and
+    0.54 with a 10 ms motor lag."""
+    assert ex.step_damping("baseline")["zeta"] >= 0.3
+    lag = load_model().replace(**{"effects.motor_lag": 0.01})
+    assert ex.step_damping("baseline", model=lag)["zeta"] >= 0.3
+
+
+def test_overshoot_damping_formula():
+    assert ex.overshoot_damping(0.0) == 1.0
+    # 16.3 % overshoot is the classic zeta = 0.5
+    assert ex.overshoot_damping(math.exp(-math.pi * 0.5 / math.sqrt(0.75))) == \
+        pytest.approx(0.5, rel=1e-12)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ex.CONTROLLER_NAMES)
+def test_motor_lag_robustness(table, name):
+    """Each controller's max error with the catalog's motor_lag (10 ms) stays
+    within 25 % of its nominal figure on every case, except the improved
+    controller on sine-0.5 (below: 0.60 -> 0.81 deg)."""
+    lag = load_model().replace(**{"effects.motor_lag": 0.01})
+    for case in MEASURED:
+        if name == "improved" and case == "sine-0.5":
+            continue
+        e = ex.run_case(case, name, model=lag).summary["max_err_deg"]
+        assert e <= 1.25 * table[case][f"{name}_max_err_deg"], case
+
+
+@pytest.mark.xfail(strict=True, reason="target missed: with a 10 ms motor lag the improved "
+                   "controller's sine-0.5 error grows by 35 % (0.60 -> 0.81 deg), not <= 25 %")
+def test_motor_lag_robustness_improved_sine_05(table):
+    lag = load_model().replace(**{"effects.motor_lag": 0.01})
+    e = ex.run_case("sine-0.5", "improved", model=lag).summary["max_err_deg"]
+    assert e <= 1.25 * table["sine-0.5"]["improved_max_err_deg"]
+
+
+# -- runs -------------------------------------------------------------------------
 
 def test_runlog_complete_and_sampled_at_control_period():
     r = ex.run_case("walking", "proposed")
@@ -121,6 +212,6 @@ def test_deterministic_with_noise():
 
 @pytest.mark.slow
 def test_tune_v0k_short_sweep():
-    out = ex.tune_v0k(values=[56.8, 86.7, 160.9])
+    out = ex.tune_v0k(values=[56.8, 104.1, 160.9])
     assert len(out["curve"]) == 3
     assert all(math.isfinite(c["max_err_deg"]) for c in out["curve"])

@@ -33,6 +33,7 @@ def test_robot_params_file_and_bench_defaults_off():
     assert p.feedback.servo_kp > 0.0 and p.feedback.compression_ff > 0.0
     b = load_controller_params()          # the bench file: robot additions off
     assert b.feedback.servo_kp == b.feedback.servo_kd == b.feedback.compression_ff == 0.0
+    assert b.feedback.torque_feedforward == 0.0 and b.drive.max_slew == 50000.0
 
 
 def test_torque_identity_on_logged_state(hyd_walk):
@@ -103,16 +104,25 @@ def test_20_step_hydraulic_walk_proposed():
 
 # -- the compiled controller kernel against the former pure-Python controllers -----
 
+# the former bench gains and laws (before the realistic-drive redesign): the
+# legacy options of the controller file reproduce them
+FORMER_BENCH = {
+    "feedback.kp": 90.0, "feedback.ki": 20.0, "feedback.force_gain": 1e-3,
+    "feedback.force_highpass": 0.0, "feedback.load_model": 1.0, "valves.meter_out_dp": 2e6,
+    "pressure_mode.v0_over_k": 86.7e-15, "pressure_mode.valve_opening": 0.0,
+    "pressure_mode.switch_dp": 0.0, "pressure_mode.side_from_demand": 0.0,
+    "drive.max_slew": 1e12, "improved.leak_at_measured": 0.0,
+    "improved.seat_anticipation": 0.0, "improved.expected_load_damping": 0.0,
+    "improved.load_compression_ff": 0.0}
+
+
 def _recorded_params(case):
-    """The gains the recording was made with: the bench file, and for the
-    robot cases the robot additions of the former models/controller_robot.toml."""
-    # the load-compression feed-forward of the improved controller came later
-    # than the recording: off here, so the recorded law is what is compared
+    """The gains the recording was made with: the former bench file, and for
+    the robot cases the robot additions of the former models/controller_robot.toml."""
+    p = load_controller_params().replace(**FORMER_BENCH)
     if case == "bench":
-        return load_model(), load_controller_params().replace(
-            **{"improved.load_compression_ff": 0.0})
-    p = load_controller_params().replace(**{
-        "improved.load_compression_ff": 0.0,
+        return load_model(), p
+    p = p.replace(**{
         "feedback.force_gain": 3e-3, "feedback.load_model": 0.0,
         "feedback.servo_kp": 4000.0, "feedback.servo_kd": 80.0,
         "feedback.rate_lowpass": 0.002, "feedback.compression_ff": 1.0})
@@ -128,8 +138,11 @@ def test_kernel_reproduces_recorded_python_commands(case, name):
     """tests/data/controller_commands.npz: sensor readings, demands and the
     commands (n, u1a, u1b, mode, y_pred, P_d) of the pure-Python controllers
     (before the kernel), 400 steps of a closed loop on the circuit with a
-    1.5 Hz sine (robot cases: in pressure mode 70-80 % of the time).  The
-    kernel must give the same commands bit for bit."""
+    1.5 Hz sine (robot cases: in pressure mode 70-80 % of the time).  With the
+    legacy options (command-side mode selection, flow-law valve opening, no
+    switching pressure, unlimited slew) the kernel gives the same commands to
+    the last bits (measured: at most 1.8e-12 rpm apart, from the re-ordered
+    arithmetic of the split kernel)."""
     R = np.load(DATA)
     S, D, C = (R[f"{case}_{name}_{k}"] for k in ("sensors", "demand", "commands"))
     m, p = _recorded_params(case)
@@ -139,7 +152,7 @@ def test_kernel_reproduces_recorded_python_commands(case, name):
     for s, d in zip(S, D):
         cmd = c.step(Sensors(*s), Demand(*d), 1e-3)
         out.append((cmd.n_cmd, cmd.valve_1a, cmd.valve_1b, cmd.mode, cmd.y_pred, cmd.p_demand))
-    np.testing.assert_array_equal(np.array(out), C)
+    np.testing.assert_allclose(np.array(out), C, rtol=1e-14, atol=1e-10)
 
 
 @pytest.mark.parametrize("ctl", ["baseline", "proposed", "improved"])
