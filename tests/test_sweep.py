@@ -259,15 +259,15 @@ periods = 1
 trials = 3
 seed = 0
 [tune.space]
-"feedback.kp_per_s" = {loguniform = [40.0, 200.0]}
+"feedback.kp_per_s" = {loguniform = [5.0, 40.0]}
 """)
     from hydrobiped.study.tune import run_tune
     res = run_tune(st, tmp_path / "out", workers=2)
     c = res["controllers"][0]
-    assert c["trials"] == 3 and c["shipped"] == {"feedback.kp_per_s": 90.0}
+    assert c["trials"] == 3 and c["shipped"] == {"feedback.kp_per_s": 15.0}
     assert c["best_criterion"] <= c["shipped_criterion"]
     tab = RowStore(tmp_path / "out").read()
-    assert tab.num_rows == 3 and 90.0 in tab.column("feedback.kp_per_s").to_pylist()
+    assert tab.num_rows == 3 and 15.0 in tab.column("feedback.kp_per_s").to_pylist()
 
 
 def test_readme_example_study_parses(tmp_path):
@@ -276,3 +276,17 @@ def test_readme_example_study_parses(tmp_path):
     block = text.split("**Study file.**", 1)[1].split("```toml", 1)[1].split("```", 1)[0]
     st = _study(tmp_path, block, "example.toml")
     assert len(expand(st)) == 20 * 3 * 12 * 3 * 2 * 2   # draws x grid x seeds x cases x ctrls
+
+
+def test_tune_damping_constraint_rejects_a_ringing_candidate():
+    """The baseline search's constraint (min_damping): the shipped gains pass
+    (least step damping 0.54, with a 10 ms motor lag), kp = 40 1/s rings."""
+    from hydrobiped.study.spec import load_study
+    from hydrobiped.study.tune import candidate_damping, trial_study
+    import pathlib
+    st = load_study(pathlib.Path(__file__).parent.parent / "studies" / "tune_baseline.toml")
+    assert st.tune.min_damping == 0.35
+    shipped = trial_study(st, "baseline", {})
+    assert candidate_damping(shipped, "baseline") >= 0.35
+    hot = trial_study(st, "baseline", {"feedback.kp_per_s": 40.0})
+    assert candidate_damping(hot, "baseline") < 0.35

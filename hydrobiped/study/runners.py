@@ -24,7 +24,9 @@ def _bench(study: Study, s: Sample, ch) -> dict:
         case = dataclasses.replace(case, periods=study.periods)
     r = run_case(case, s.inputs["controller"], model=plant, ctrl_model=ctrl_model,
                  params=params, seed=s.inputs["seed"], sensor_model=plant)
-    return dict(r.summary)
+    out = {k: v for k, v in r.summary.items() if not isinstance(v, dict)}
+    out.update({f"actuation_{k}": v for k, v in r.summary.get("actuation", {}).items()})
+    return out
 
 
 def _walk(study: Study, s: Sample, ch) -> dict:

@@ -76,6 +76,7 @@ class TuneSpec:
     seed: int
     metric: str
     start_shipped: bool
+    min_damping: float = 0.0  # bench: least step-response damping ratio (nominal, 10 ms lag)
 
 
 @dataclass(frozen=True)
@@ -292,7 +293,7 @@ def _seeds_section(where: str, sd: dict) -> dict:
 
 
 def _tune_section(where: str, tn: dict, what: str) -> TuneSpec:
-    _known(where, tn, ("space", "trials", "seed", "metric", "start_shipped"))
+    _known(where, tn, ("space", "trials", "seed", "metric", "start_shipped", "min_damping"))
     space = tn.get("space", {})
     if not isinstance(space, dict) or not space:
         raise UserError(f"{where}.space: name at least one parameter to tune")
@@ -303,9 +304,14 @@ def _tune_section(where: str, tn: dict, what: str) -> TuneSpec:
             raise UserError(f"{where}.space {d.target.key}: a search range is "
                             "uniform or loguniform, in file units")
     metric = _names(f"{where}.metric", tn.get("metric", "max_err_deg"), METRICS[what][:3])[0]
+    md = tn.get("min_damping", 0.0)
+    if not isinstance(md, (int, float)) or isinstance(md, bool) or not 0.0 <= md <= 1.0:
+        raise UserError(f"{where}.min_damping: expected a damping ratio in [0, 1], got {md!r}")
+    if md and what != "bench":
+        raise UserError(f"{where}.min_damping: only a bench study has step responses")
     return TuneSpec(draws, _int(f"{where}.trials", tn.get("trials", 32), 1),
                     _int(f"{where}.seed", tn.get("seed", 0)), metric,
-                    bool(tn.get("start_shipped", True)))
+                    bool(tn.get("start_shipped", True)), float(md))
 
 
 def study_from_dict(data: dict, where: str = "<study>") -> Study:

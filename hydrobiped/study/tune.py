@@ -66,13 +66,33 @@ def criterion(study: Study, rows: list) -> float:
     return total
 
 
+def candidate_damping(st: Study, controller: str) -> float:
+    """The least step-response damping ratio of a candidate (one-controller
+    trial study), on its plant and with a 10 ms motor lag
+    (:func:`hydrobiped.experiments.step_damping`)."""
+    from ..experiments import step_damping
+    from .keys import apply
+    from .samples import changes_of
+    st = prepare(st)
+    s = expand(st)[0]
+    ch = changes_of(st, s)
+    plant = apply(st.base_model, "model", ch, "candidate")
+    params = apply(st.base_params, "controller", ch, "candidate")
+    lag = plant.replace(**{"effects.motor_lag": 0.01})
+    return min(step_damping(controller, model=m, ctrl_model=plant, params=params)["zeta"]
+               for m in (plant, lag))
+
+
 def _trainable(config, study=None, controller=None, cache=None):
     from ray import tune
     import ray
     st = trial_study(study, controller, config)
     node = ray.get_runtime_context().get_node_id()
     rows = [cache.get(s.key) or run_one(st, s, node) for s in expand(st)]
-    tune.report({"criterion": criterion(study, rows), "rows": json.dumps(rows)})
+    crit = criterion(study, rows)
+    if study.tune.min_damping > 0.0 and candidate_damping(st, controller) < study.tune.min_damping:
+        crit = float("inf")         # rings: not a candidate (docs/control.md section 5)
+    tune.report({"criterion": crit, "rows": json.dumps(rows)})
 
 
 def _callback(store: RowStore, seen: set):
