@@ -17,7 +17,6 @@ Only the standard library is imported at module level, so ``hydrobiped
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import re
@@ -25,6 +24,7 @@ import sys
 from pathlib import Path
 
 from .errors import UserError
+from .runlog import json_text
 
 __all__ = ["OneLineParser", "seed", "count", "number", "json_text", "print_json",
            "Progress", "reject_unused", "check_output", "check_suffix", "check_not_inputs",
@@ -105,31 +105,7 @@ def _range_text(lo: float, hi: float, lo_open: bool) -> str:
     return f"in {lo:g}..{hi:g}" if not lo_open else f"{low} and <= {hi:g}"
 
 
-# -- JSON ----------------------------------------------------------------------
-
-def _plain(o):
-    """``o`` with numpy scalars/arrays as Python numbers/lists and every
-    non-finite float as None."""
-    if isinstance(o, bool) or o is None or isinstance(o, (str, int)):
-        return o
-    if isinstance(o, float):
-        return o if math.isfinite(o) else None
-    if isinstance(o, dict):
-        return {str(k): _plain(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_plain(v) for v in o]
-    if isinstance(o, os.PathLike):
-        return os.fspath(o)
-    tolist = getattr(o, "tolist", None)       # numpy scalar or array
-    if tolist is not None:
-        return _plain(tolist())
-    raise TypeError(f"not JSON-serialisable: {type(o).__name__}")
-
-
-def json_text(obj, indent: int | None = 2, sort_keys: bool = False) -> str:
-    """The project's one JSON writer: strictly valid JSON (NaN/inf -> null)."""
-    return json.dumps(_plain(obj), indent=indent, allow_nan=False, sort_keys=sort_keys)
-
+# -- JSON (the writer is runlog.json_text) ------------------------------------
 
 def print_json(obj, file=None) -> None:
     out = file if file is not None else sys.stdout

@@ -208,10 +208,10 @@ def _all(args) -> int:
 
 def _tune(args) -> int:
     """Sweep eq. 11's V0/K over the paper's range on sine-0.25."""
-    from . import experiments as ex
+    from .study import builtin
     model, _, _ = _models(args)
     with Progress("tune-v0k", 12, quiet=args.quiet) as prog:
-        out = ex.tune_v0k(model=model, controller=args.controller, progress=prog.counted,
+        out = builtin.tune_v0k(model=model, controller=args.controller, progress=prog.counted,
                           workers=None)     # Ray, all cores
     if args.json:
         print_json(out)
@@ -227,11 +227,12 @@ def _tune(args) -> int:
 def _robust(args) -> int:
     """Errors under plant/controller mismatch, seeded samples."""
     from . import experiments as ex
+    from .study import builtin
     model, _, _ = _models(args)
     names = ex.CONTROLLER_NAMES if args.controller == "all" else (args.controller,)
     kw = {} if args.seed is None else {"seed": args.seed}    # default: the study's own
     with Progress("robustness", args.samples, quiet=args.quiet) as prog:
-        out = ex.robustness(samples=args.samples, model=model, controllers=names,
+        out = builtin.robustness(samples=args.samples, model=model, controllers=names,
                             progress=prog.counted, workers=None, **kw)   # Ray, all cores
     if args.json:
         print_json(out)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import importlib
-import json
 import sys
 
 from .dataset import read_dataset
@@ -11,7 +10,7 @@ from .diagnose import DELTA_BIC, diagnose, format_report
 from .effects import EFFECT_NAMES
 from .errors import UserError, atomic_output
 from .params import dump_model, load_model
-from .runlog import json_clean
+from .runlog import json_text
 
 HELP = "find what the model gets wrong on measured data"
 
@@ -82,7 +81,7 @@ def run(args) -> int:
         # nominal and extended signals (API proposed to the recording module)
         record(args.record, ds, d, model)
     if args.json:
-        print(json.dumps(json_clean(d.as_json()), indent=2))
+        print(json_text(d.as_json()))
     else:
         print(format_report(d))
         if args.write_model:

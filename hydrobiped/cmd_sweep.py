@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
@@ -60,8 +59,8 @@ def run(args) -> int:
                "interrupted": run_.interrupted, "wall_time_s": round(run_.wall_time_s, 3),
                "nodes": run_.nodes, "groups": groups, "plots": plots}
     if args.json:
-        from .runlog import json_clean
-        print(json.dumps(json_clean(summary), indent=2))
+        from .runlog import json_text
+        print(json_text(summary))
     else:
         print(format_table(study, groups))
         print(f"{study.name}: {len(run_.rows)}/{len(run_.samples)} rows (ran {run_.ran}, "
@@ -79,8 +78,8 @@ def run(args) -> int:
 
 def _print_tune(args, res: dict) -> int:
     if args.json:
-        from .runlog import json_clean
-        print(json.dumps(json_clean(res), indent=2))
+        from .runlog import json_text
+        print(json_text(res))
         return 130 if res.get("interrupted") else 0
     for c in res["controllers"]:
         print(f"{c['controller']}: best criterion {c['best_criterion']:.4f} "

@@ -200,7 +200,7 @@ def write_dataset(path: str | Path, columns: dict[str, np.ndarray], sidecar: dic
     """Write CSV (+ sidecar when given), columns in the given order.  Both
     files are written to temporary files first and renamed only when both are
     complete; any write error is a :class:`UserError` naming the CSV."""
-    from .cliargs import json_text
+    from .runlog import json_text
     p = Path(path)
     names = list(columns)
     arr = np.column_stack([np.asarray(columns[c], dtype=float) for c in names])

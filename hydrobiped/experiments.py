@@ -12,15 +12,14 @@ settling period (one sine period / one gait cycle of two steps) and scores
 the joint error over the next ``periods`` periods (3 sine periods, 2 gait
 cycles = 4 steps for walking).
 
-Studies: :func:`bench_all` (the table of the paper's Section III-C),
-:func:`tune_v0k` (eq. 11's V0/K sweep on sine-0.25), :func:`robustness`
-(plant-versus-controller mismatch).
+Studies: :func:`bench_all` (the table of the paper's Section III-C); the
+V0/K sweep and the mismatch study run as study files
+(:mod:`hydrobiped.study.builtin`, above this layer).
 """
 
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,7 +35,7 @@ from .sensors import SensorModel
 
 __all__ = [
     "CASES", "PAPER", "Case", "walking_hip_pitch", "run_case", "case_errors",
-    "bench_all", "tune_v0k", "robustness", "CONTROLLER_NAMES", "mismatch_sample",
+    "bench_all", "CONTROLLER_NAMES", "mismatch_sample",
 ]
 
 CONTROLLER_NAMES = ("baseline", "proposed", "improved")
@@ -301,15 +300,6 @@ def step_damping(controller: str = "baseline", points=STEP_POINTS, **kw) -> dict
 V0K_RANGE = (56.8, 160.9)   # mm^3/MPa, the paper's a-priori range
 
 
-def tune_v0k(values=None, case: str = "sine-0.25", controller: str = "proposed",
-             model: Model | None = None, progress=None, workers: int | None = 0) -> dict:
-    """Sweep eq. 11's V0/K (mm^3/MPa) on ``case``; returns the error curve
-    and the value with the least maximum error.  Runs ``studies/v0k.toml``
-    (:mod:`hydrobiped.study`; ``workers=0``: in this process, else on Ray)."""
-    from .study.builtin import tune_v0k as run
-    return run(values, case, controller, model, progress, workers)
-
-
 def mismatch_sample(model: Model, rng: np.random.Generator, spread: float = 0.3,
                     pressure_noise: float = 0.02e6) -> tuple[Model, Model]:
     """(plant, sensor model) of one robustness sample: the plant's poppet mass,
@@ -323,17 +313,3 @@ def mismatch_sample(model: Model, rng: np.random.Generator, spread: float = 0.3,
     sensor = model.replace(**{"sensors.pressure_noise": pressure_noise})
     return plant, sensor
 
-
-def robustness(samples: int = 20, seed: int = 1, cases=tuple(PAPER),
-               controllers=CONTROLLER_NAMES, model: Model | None = None,
-               progress=None, workers: int | None = 0) -> dict:
-    """Errors under plant/controller mismatch over ``samples`` seeded samples
-    (the draws of :func:`mismatch_sample`): per case and controller the median
-    and worst maximum error and RMS error.  Runs ``studies/robustness.toml``
-    (:mod:`hydrobiped.study`; ``workers=0``: in this process, else on Ray)."""
-    from .study.builtin import robustness as run
-    return run(samples, seed, cases, controllers, model, progress, workers)
-
-
-def stderr_progress(msg: str) -> None:
-    print(msg, file=sys.stderr, flush=True)

@@ -8,11 +8,15 @@ time vector ``t`` (s).  Physics modules never import the recorder; they fill a
 
 from __future__ import annotations
 
+import json
+import math
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["JointLog", "RunLog", "MODE_FLOW", "MODE_PRESSURE", "error_stats", "json_clean"]
+__all__ = ["JointLog", "RunLog", "MODE_FLOW", "MODE_PRESSURE", "error_stats", "json_clean",
+           "json_text"]
 
 MODE_FLOW = 0
 MODE_PRESSURE = 1
@@ -78,11 +82,24 @@ def error_stats(t: np.ndarray, err_rad: np.ndarray, window: tuple[float, float])
 
 
 def json_clean(o):
-    """NaN / inf -> None (recursively), so a summary prints as strict JSON."""
+    """``o`` with numpy scalars/arrays as Python numbers/lists, paths as
+    strings and every non-finite float as None, so it prints as strict JSON."""
+    if isinstance(o, bool) or o is None or isinstance(o, (str, int)):
+        return o
     if isinstance(o, float):
-        return o if np.isfinite(o) else None
+        return o if math.isfinite(o) else None
     if isinstance(o, dict):
-        return {k: json_clean(v) for k, v in o.items()}
+        return {str(k): json_clean(v) for k, v in o.items()}
     if isinstance(o, (list, tuple)):
         return [json_clean(v) for v in o]
-    return o
+    if isinstance(o, os.PathLike):
+        return os.fspath(o)
+    tolist = getattr(o, "tolist", None)       # numpy scalar or array
+    if tolist is not None:
+        return json_clean(tolist())
+    raise TypeError(f"not JSON-serialisable: {type(o).__name__}")
+
+
+def json_text(obj, indent: int | None = 2, sort_keys: bool = False) -> str:
+    """The project's one JSON writer: strictly valid JSON (NaN/inf -> null)."""
+    return json.dumps(json_clean(obj), indent=indent, allow_nan=False, sort_keys=sort_keys)

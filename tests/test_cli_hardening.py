@@ -131,7 +131,8 @@ def test_seed_zero_reaches_robustness_and_default_stays_the_studys(monkeypatch, 
                 "rms_err_deg_worst")}
         return {"samples": kw["samples"], "seed": kw.get("seed", 1), "spread": 0.3,
                 "pressure_noise_mpa": 0.02, "cases": {"sine-0.25": row}}
-    monkeypatch.setattr(ex, "robustness", fake)
+    from hydrobiped.study import builtin
+    monkeypatch.setattr(builtin, "robustness", fake)
     assert main(["bench", "robustness", "--seed", "0", "--samples", "2", "--json",
                  "--quiet"]) == 0
     assert seen[-1]["seed"] == 0 and seen[-1]["samples"] == 2
@@ -150,7 +151,8 @@ def test_tune_passes_the_controller(monkeypatch, capsys):
         return {"case": "sine-0.25", "controller": kw["controller"], "curve": [],
                 "optimum_v0_over_k_mm3_per_mpa": 86.7, "optimum_max_err_deg": float("nan"),
                 "paper_optimum": 86.7}
-    monkeypatch.setattr(ex, "tune_v0k", fake)
+    from hydrobiped.study import builtin
+    monkeypatch.setattr(builtin, "tune_v0k", fake)
     assert main(["bench", "tune-v0k", "--controller", "improved", "--json", "--quiet"]) == 0
     assert seen[-1]["controller"] == "improved"
     assert _strict(capsys.readouterr().out)["optimum_max_err_deg"] is None

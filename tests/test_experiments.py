@@ -212,6 +212,7 @@ def test_deterministic_with_noise():
 
 @pytest.mark.slow
 def test_tune_v0k_short_sweep():
-    out = ex.tune_v0k(values=[56.8, 104.1, 160.9])
+    from hydrobiped.study import builtin
+    out = builtin.tune_v0k(values=[56.8, 104.1, 160.9])
     assert len(out["curve"]) == 3
     assert all(math.isfinite(c["max_err_deg"]) for c in out["curve"])

@@ -175,7 +175,8 @@ def test_shipped_studies_load():
 
 def test_bench_robustness_numbers_equal_the_serial_loop():
     """experiments.robustness (the study machinery) against the loop it replaced."""
-    got = ex.robustness(samples=2, seed=1, cases=("walking",))
+    from hydrobiped.study import builtin
+    got = builtin.robustness(samples=2, seed=1, cases=("walking",))
     model = load_model()
     rng = np.random.default_rng(1)
     draws = [ex.mismatch_sample(model, rng) for _ in range(2)]
@@ -195,7 +196,8 @@ def test_bench_robustness_numbers_equal_the_serial_loop():
 
 def test_tune_v0k_numbers_equal_the_serial_loop():
     from hydrobiped.controllers import load_controller_params
-    got = ex.tune_v0k(values=[56.8, 160.9])
+    from hydrobiped.study import builtin
+    got = builtin.tune_v0k(values=[56.8, 160.9])
     for c, v in zip(got["curve"], (56.8, 160.9)):
         p = load_controller_params().replace(**{"pressure_mode.v0_over_k": v * 1e-15})
         r = ex.run_case("sine-0.25", "proposed", params=p)
