@@ -301,8 +301,9 @@ class Model:
 
 
 def models_dir() -> Path:
-    """The repository's ``models/`` folder (next to the package)."""
-    return Path(__file__).resolve().parent.parent / "models"
+    """The package's model files (``hydrobiped/models/``, installed as package
+    data); every path to a bundled model file is built from this."""
+    return Path(__file__).resolve().parent / "models"
 
 
 def default_model_path() -> Path:

@@ -29,7 +29,9 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-MODEL_PATH = Path(__file__).resolve().parent.parent / "models" / "wabian.xml"
+from .params import models_dir
+
+MODEL_PATH = models_dir() / "wabian.xml"
 
 SIDES = ("left", "right")
 LEG_JOINTS = ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ankle_pitch",
