@@ -20,9 +20,12 @@ advances every step.  Other ratios are refused.  MuJoCo's ``ctrlrange`` (when
 ``ctrllimited``) still clips the torque: the log keeps what the cylinder
 delivered (``tau``) and what was written (``ctrl``).
 
-The callback runs from ``mj_forward`` too: a call at the same ``d.time`` as
-the last one rewrites the last torque without stepping the circuit, so
-``mj_forward`` between steps (a viewer, a user's check) changes nothing.
+The callback runs from ``mj_forward`` too.  The circuit steps once per new
+``d.time``: a call at the same time as the last one only rewrites the last
+torque, so ``mj_forward`` between steps (a viewer, a user's check) does the
+coming step's hydraulics early and changes no result.  Time going back
+(``mj_resetData``) is refused until ``reset()``; one ``MjData`` per
+attachment.  The RK4 integrator (callback at intermediate stages) is refused.
 """
 
 from __future__ import annotations
