@@ -3,7 +3,9 @@
 ``hyd = attach(m, {"knee": HydraulicJoint(...)})`` (or ``attach(m)`` for the
 joints the MJCF declares, see :mod:`hydrobiped.mjcf_joints`) installs one
 process-wide ``mjcb_control`` callback that dispatches on the model, so
-several models can carry hydraulic joints in one process; plain
+several models can carry hydraulic joints in one process (a callback that
+was installed before keeps running, after the hydraulic step, for every
+model: it may drive the model's other actuators); plain
 ``mujoco.mj_step(m, d)`` then steps them.  ``hyd.detach()`` (or leaving a
 ``with attach(...)`` block) removes the model and, when no model is left,
 puts back the callback that was installed before.
@@ -55,7 +57,7 @@ def _dispatch(m, d) -> None:
     att = _ATTACHED.get(m._address)
     if att is not None:
         att._control(m, d)
-    elif _PREVIOUS and _PREVIOUS[0] is not None:
+    if _PREVIOUS and _PREVIOUS[0] is not None:     # chained: it still runs, after ours
         _PREVIOUS[0](m, d)
 
 

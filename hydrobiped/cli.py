@@ -21,6 +21,7 @@ COMMANDS = {
     "make-data": ("hydrobiped.cmd_make_data", "write a synthetic measured dataset"),
     "diagnose": ("hydrobiped.cmd_diagnose", "find what the model gets wrong on measured data"),
     "review": ("hydrobiped.cmd_review", "summarise a Rerun .rrd recording"),
+    "view": ("hydrobiped.cmd_view", "watch a walk or a bench case live in MuJoCo's viewer"),
 }
 
 

@@ -153,8 +153,9 @@ def test_detach_restores_previous_callback():
     mujoco.set_mjcb_control(mine)
     hyd = hydrobiped.attach(m, {"j": hydrobiped.HydraulicJoint()})
     assert mujoco.get_mjcb_control() is _dispatch
-    mujoco.mj_step(other, mujoco.MjData(other))     # a model without hydraulics: passed on
-    assert calls == [0.0]
+    mujoco.mj_step(other, mujoco.MjData(other))     # both models: the old callback still runs
+    mujoco.mj_step(m, mujoco.MjData(m))
+    assert calls == [0.0, 0.0]
     hyd.detach()
     assert mujoco.get_mjcb_control() is mine
     with hydrobiped.attach(m, {"j": hydrobiped.HydraulicJoint()}):
@@ -290,3 +291,58 @@ def test_declaration_linkages_and_overrides():
     assert (spec.offset, spec.sign, spec.seed, spec.controller) == (math.radians(10), -1.0, 3,
                                                                     "improved")
     assert spec.overrides == {"feedback.servo_kp": 2500.0}
+
+
+@pytest.mark.parametrize("controller", ["baseline", "proposed"])
+def test_mujoco_copy_of_the_bench_reproduces_the_bench(controller):
+    """The bench's pendulum as a MuJoCo model (hydrobiped.live) with the
+    hydraulic joint attached tracks sine-0.25 like the bench, whose circuit
+    integrates the pendulum itself (one-step explicit coupling, circuit
+    starting at rest: measured 1.52 vs 1.58 deg baseline, 0.86 vs 0.93 proposed)."""
+    from hydrobiped import experiments as ex
+    from hydrobiped.live import bench_pendulum_xml
+    model = load_model()
+    m = mujoco.MjModel.from_xml_string(bench_pendulum_xml(model))
+    case = ex.CASES["sine-0.25"]
+    spec = hydrobiped.HydraulicJoint(circuit=model, controller=controller, gains="controller")
+    with hydrobiped.attach(m, {"hip": spec}) as hyd:
+        _run(m, hyd, case.duration, demand=case.demand)
+    L = hyd.log("hip")
+    mx, _ = ex.error_stats(L["t"], L["theta_d"] - L["theta"], case.window)
+    bench = ex.run_case("sine-0.25", controller).summary["max_err_deg"]
+    assert abs(mx - bench) < 0.15, (mx, bench)
+
+
+def test_live_bench_and_walk_with_a_stand_in_viewer():
+    """hydrobiped view's loops, headless: the viewer is synced, closing it ends the run."""
+    from hydrobiped import live
+    from hydrobiped.walk import ServoHipActuator
+
+    class Viewer:
+        def __init__(self, m, d, closes_after=10**9):
+            self.syncs, self.left = 0, closes_after
+
+        def is_running(self):
+            self.left -= 1
+            return self.left > 0
+
+        def sync(self):
+            self.syncs += 1
+
+        def close(self):
+            pass
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            pass
+
+    opened = []
+    hyd = live.run_bench("sine-0.25", "proposed", lambda m, d: opened.append(Viewer(m, d)) or opened[-1],
+                         seconds=0.2)
+    assert hyd.log("hip")["t"].size == 200 and opened[0].syncs == 12
+    assert mujoco.get_mjcb_control() is None
+    res = live.run_walk_live(lambda m, d: Viewer(m, d, closes_after=3), steps=2,
+                             hip_actuator=ServoHipActuator())
+    assert res.interrupted and mujoco.get_mjcb_control() is None
