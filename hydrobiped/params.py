@@ -380,8 +380,9 @@ def _check_consistency(where: str, m: Model) -> None:
 def load_model(path: str | Path | None = None) -> Model:
     """Load a model file (default: ``models/reference_bench.toml``).
 
-    A file may name ``base = "other.toml"`` (relative to itself) whose values
-    it then overrides; keys it omits keep the SPEC defaults otherwise.
+    A file may name ``base = "other.toml"`` (relative to itself, or else a
+    bundled model file of that name) whose values it then overrides; keys it
+    omits keep the SPEC defaults otherwise.
     """
     p = Path(path) if path is not None else default_model_path()
     where = str(p)
@@ -398,6 +399,8 @@ def load_model(path: str | Path | None = None) -> Model:
         if not isinstance(data["base"], str):
             raise ModelFileError(f"{where}: base: expected a file name")
         bpath = (p.parent / data["base"]).resolve()
+        if not bpath.exists() and (models_dir() / data["base"]).exists():
+            bpath = models_dir() / data["base"]      # a bundled file, from anywhere
         if bpath == p.resolve():
             raise ModelFileError(f"{where}: base: a file cannot be its own base")
         base = load_model(bpath)
