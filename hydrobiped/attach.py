@@ -71,8 +71,8 @@ def _schedule(h: float, period: float, where: str) -> tuple[int, int]:
 
 
 class Demands(dict):
-    """``hyd.demand[name] = angle`` (rad, MuJoCo's joint coordinate) or a
-    function of time returning an angle or (angle, rate, acceleration)."""
+    """``hyd.demand[name] =`` an angle (rad, MuJoCo's joint coordinate), a
+    tuple (angle, rate, acceleration), or a function of time returning either."""
 
     def __init__(self, names):
         super().__init__()
@@ -81,7 +81,11 @@ class Demands(dict):
     def __setitem__(self, name, value) -> None:
         if name not in self._names:
             raise KeyError(f"no hydraulic joint {name!r} (attached: {', '.join(sorted(self._names))})")
-        if not callable(value):
+        if isinstance(value, (tuple, list)):
+            if len(value) != 3:
+                raise ValueError(f"demand for {name!r}: expected (angle, rate, acceleration)")
+            value = (float(value[0]), float(value[1]), float(value[2]))
+        elif not callable(value):
             value = float(value)
         super().__setitem__(name, value)
 
@@ -177,6 +181,8 @@ class Attachment:
                 continue
             if callable(v):
                 dem[i] = _evaluate(v, t, self.h)
+            elif isinstance(v, tuple):
+                dem[i] = v
             else:
                 dem[i, 0], dem[i, 1], dem[i, 2] = v, 0.0, 0.0
 

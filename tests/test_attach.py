@@ -346,3 +346,31 @@ def test_live_bench_and_walk_with_a_stand_in_viewer():
     res = live.run_walk_live(lambda m, d: Viewer(m, d, closes_after=3), steps=2,
                              hip_actuator=ServoHipActuator())
     assert res.interrupted and mujoco.get_mjcb_control() is None
+
+
+def test_reset_after_time_goes_back_and_tuple_demand():
+    """mj_resetData without reset() is refused; after reset() the run repeats
+    bit for bit; a constant (angle, rate, acceleration) demand works."""
+    m = _pendulum()
+    with hydrobiped.attach(m, {"j": hydrobiped.HydraulicJoint()}) as hyd:
+        d = _run(m, hyd, 0.2, demand=(0.2, 0.0, 0.0))
+        first = hyd.log("j")["tau"]
+        mujoco.mj_resetData(m, d)
+        with pytest.raises(AttachError, match=r"joint 'j': time went back .* call reset\(\)"):
+            mujoco.mj_step(m, d)
+        hyd.reset()
+        _run(m, hyd, 0.2, d=d)
+        np.testing.assert_array_equal(hyd.log("j")["tau"], first)
+    with pytest.raises(KeyError, match="no hydraulic joint 'k'"):
+        hyd.demand["k"] = 0.0
+
+
+def test_view_without_display_exits_2_with_one_line(monkeypatch, capsys):
+    from hydrobiped import cli
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert cli.main(["view", "bench", "sine-0.5"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("hydrobiped: error: view: no display")
+    assert cli.main(["view", "bench", "nope"]) == 2
+    assert "unknown case 'nope'" in capsys.readouterr().err
