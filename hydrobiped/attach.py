@@ -37,7 +37,7 @@ import math
 import mujoco
 import numpy as np
 
-from .circuit import NZ, NACC, NPARAM
+from .circuit import NACC, NZ
 from .controllers import NCOUT
 from .joint_kernel import (F_CTL_DT, F_GEAR, F_HI, F_LO, F_MAXH, F_OFFSET, F_SIGN, F_SUB_DT,
                            F_TAU, I_ACT, I_DADR, I_HOLD, I_NCTL, I_QADR, LOG_COLUMNS, NJF,
