@@ -23,7 +23,7 @@ import mujoco
 
 from .params import Model
 
-__all__ = ["bench_pendulum_xml", "Pacer", "run_bench", "run_walk_live"]
+__all__ = ["bench_pendulum_xml", "Pacer", "frame", "run_bench", "run_walk_live"]
 
 SYNC_HZ = 60.0
 
@@ -77,6 +77,19 @@ class Pacer:
         return True
 
 
+def frame(viewer, body: int, distance: float, elevation: float = -15.0,
+          azimuth: float = 135.0) -> None:
+    """Point the viewer's camera at ``body`` and follow it (a stand-in viewer
+    without a camera is left alone)."""
+    cam = getattr(viewer, "cam", None)
+    if cam is None:
+        return
+    with viewer.lock():
+        cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+        cam.trackbodyid = body
+        cam.distance, cam.elevation, cam.azimuth = distance, elevation, azimuth
+
+
 def run_bench(case: str, controller: str, launch, seconds: float | None = None):
     """A bench case live; returns the attachment (its log) when the viewer closes
     or after ``seconds`` (default: the case's duration, then it repeats)."""
@@ -92,6 +105,7 @@ def run_bench(case: str, controller: str, launch, seconds: float | None = None):
     end = seconds if seconds is not None else float("inf")
     with attach(m, {"hip": joint}) as hyd, launch(m, d) as viewer:
         hyd.demand["hip"] = lambda t: c.demand(t % c.duration)
+        frame(viewer, 0, 4.0 * model.load.arm, elevation=-5.0, azimuth=90.0)
         pace = Pacer(viewer)
         while d.time < end and pace(d.time):
             mujoco.mj_step(m, d)
@@ -133,8 +147,12 @@ def run_walk_live(launch, hip_actuator, **walk_kw):
     def hook(m, d):
         if previous is not None:
             previous(m, d)
-        if state["viewer"] is None:
+        if state["pace"] is None:
+            if state["viewer"] is not None:       # launch_passive's own mj_forward
+                return
+            state["viewer"] = "opening"
             state["viewer"] = launch(m, d)
+            frame(state["viewer"], 1, 3.0)         # body 1: the floating base (pelvis)
             state["pace"] = Pacer(state["viewer"])
         if not state["pace"](d.time):
             raise KeyboardInterrupt
@@ -145,5 +163,5 @@ def run_walk_live(launch, hip_actuator, **walk_kw):
                            **walk_kw)
     finally:
         mujoco.set_mjcb_control(previous)
-        if state["viewer"] is not None:
+        if state["pace"] is not None:
             state["viewer"].close()
