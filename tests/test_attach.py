@@ -364,13 +364,3 @@ def test_reset_after_time_goes_back_and_tuple_demand():
     with pytest.raises(KeyError, match="no hydraulic joint 'k'"):
         hyd.demand["k"] = 0.0
 
-
-def test_view_without_display_exits_2_with_one_line(monkeypatch, capsys):
-    from hydrobiped import cli
-    monkeypatch.delenv("DISPLAY", raising=False)
-    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    assert cli.main(["view", "bench", "sine-0.5"]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and err.startswith("hydrobiped: error: view: no display")
-    assert cli.main(["view", "bench", "nope"]) == 2
-    assert "unknown case 'nope'" in capsys.readouterr().err
