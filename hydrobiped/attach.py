@@ -28,6 +28,10 @@ torque, so ``mj_forward`` between steps (a viewer, a user's check) does the
 coming step's hydraulics early and changes no result.  Time going back
 (``mj_resetData``) is refused until ``reset()``; one ``MjData`` per
 attachment.  The RK4 integrator (callback at intermediate stages) is refused.
+
+MuJoCo 4.0.1's Python bindings cannot compile a model while any Python
+control callback is installed (``ValueError: ... Python exception raised``
+from ``MjModel.from_xml_*``): compile every model before attaching.
 """
 
 from __future__ import annotations
@@ -45,10 +49,10 @@ from .joint_kernel import (F_CTL_DT, F_GEAR, F_HI, F_LO, F_MAXH, F_OFFSET, F_SIG
                            Q_PO, Q_PQ, step_joints)
 from .joint_spec import AttachError, HydraulicJoint, ResolvedJoint, resolve
 from .mjcf_joints import declared_joints
+from .sensors import _BLOCK          # SensorModel's block of normals: the same stream
 
 __all__ = ["attach", "Attachment", "HydraulicJoint", "AttachError", "LOG_COLUMNS"]
 
-_BLOCK = 4096            # SensorModel's block of normals
 _ATTACHED: dict[int, "Attachment"] = {}
 _PREVIOUS: list = []     # the callback found when the first model was attached
 

@@ -32,8 +32,23 @@ def _has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
+def _open_window_system() -> None:
+    """GLFW must initialise: MuJoCo's viewer would otherwise end the process
+    from C (exit code 1) without an exception."""
+    import warnings
+
+    import glfw
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ok = glfw.init()
+    if not ok:
+        where = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY") or "the display"
+        raise UserError(f"view: cannot open a window on {where} (GLFW could not initialise)")
+
+
 def _launcher():
     import mujoco.viewer
+    _open_window_system()
 
     def launch(m, d):
         try:
