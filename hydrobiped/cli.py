@@ -23,6 +23,7 @@ COMMANDS = {
     "diagnose": ("hydrobiped.cmd_diagnose", "find what the model gets wrong on measured data"),
     "review": ("hydrobiped.cmd_review", "summarise a Rerun .rrd recording"),
     "sweep": ("hydrobiped.cmd_sweep", "run a study (sweeps, Monte Carlo, gain search) on Ray"),
+    "view": ("hydrobiped.cmd_view", "watch a walk or a bench case live in MuJoCo's viewer"),
 }
 
 

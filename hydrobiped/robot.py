@@ -30,10 +30,11 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
-MODEL_PATH = MODELS_DIR / "wabian.xml"    # the robot alone (Pinocchio, drawing)
-SCENE_PATH = MODELS_DIR / "scene.xml"     # robot + floor (MuJoCo simulation)
-HOME_KEY = "home"                         # keyframe: standing, soles on the floor
+from .params import models_dir
+
+MODEL_PATH = models_dir() / "wabian.xml"    # the robot alone (Pinocchio, drawing)
+SCENE_PATH = models_dir() / "scene.xml"     # robot + floor (MuJoCo simulation)
+HOME_KEY = "home"                           # keyframe: standing, soles on the floor
 
 SIDES = ("left", "right")
 LEG_JOINTS = ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ankle_pitch",

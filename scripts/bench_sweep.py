@@ -1,4 +1,4 @@
-"""Scaling of `hydrobiped sweep` on this machine: studies/robustness.toml
+"""Scaling of `hydrobiped sweep` on this machine: hydrobiped/studies/robustness.toml
 (180 bench runs) on a local Ray with 1 worker, then with 2, in one process;
 prints both wall times (Ray start-up included) and the ratio.
 

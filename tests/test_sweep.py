@@ -286,7 +286,8 @@ def test_tune_damping_constraint_rejects_a_ringing_candidate():
     from hydrobiped.study.spec import load_study
     from hydrobiped.study.tune import candidate_damping, trial_study
     import pathlib
-    st = load_study(pathlib.Path(__file__).parent.parent / "studies" / "tune_baseline.toml")
+    from hydrobiped.study import studies_dir
+    st = load_study(studies_dir() / "tune_baseline.toml")
     assert st.tune.min_damping == 0.35
     shipped = trial_study(st, "baseline", {})
     assert candidate_damping(shipped, "baseline") >= 0.35

@@ -108,8 +108,8 @@ class Study:
 
 
 def studies_dir() -> Path:
-    """The repository's ``studies/`` folder."""
-    return Path(__file__).resolve().parents[2] / "studies"
+    """The shipped study files (package data, ``hydrobiped/studies/``)."""
+    return Path(__file__).resolve().parents[1] / "studies"
 
 
 def load_study(path) -> Study:

@@ -15,7 +15,7 @@ __all__ = ["code_version"]
 def code_version() -> str:
     from .. import __version__
     pkg = Path(__file__).resolve().parents[1]
-    files = sorted(pkg.rglob("*.py")) + sorted((pkg.parent / "models").glob("*"))
+    files = sorted(pkg.rglob("*.py")) + sorted((pkg / "models").glob("*"))
     h = hashlib.sha256()
     for p in files:
         if p.is_file():
