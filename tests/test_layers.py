@@ -14,9 +14,10 @@ LAYERS = {
     "base": {"errors", "runlog", "params", "laws", "linkage", "circuit", "bench", "sensors",
              "poppet", "robot", "gait", "ik", "effects", "dataset", "plausible", "replay",
              "synth"},
-    "control": {"controllers", "actuation", "hydraulic_hip", "experiments", "walk"},
+    "control": {"controllers", "actuation", "hydraulic_hip", "experiments", "walk", "attach",
+                "joint_spec", "joint_kernel", "mjcf_joints"},
     "analysis": {"diagnose", "study"},
-    "presentation": {"recording", "review", "plots"},
+    "presentation": {"recording", "review", "plots", "live"},
 }
 ORDER = ["base", "control", "analysis", "presentation", "cli"]
 
