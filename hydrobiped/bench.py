@@ -1,4 +1,4 @@
-"""The reference bench (SPEC section 2) driven open-loop: initial states,
+"""The reference bench (docs/model.md, Bench) driven open-loop: initial states,
 input patterns and a compiled simulation loop over sampled inputs.
 
 Closed-loop experiments (controllers) live in :mod:`hydrobiped.experiments`;
@@ -42,7 +42,7 @@ class Trace:
 
 
 def static_state(model: Model, theta0: float = 0.0, y0: float | None = None) -> np.ndarray:
-    """Initial state of SPEC 3: at rest, pump stopped, load held statically.
+    """Initial state (docs/model.md, Bench): at rest, pump stopped, load held statically.
 
     theta0 > 0: the rod chamber and node A hold the load, poppet at 0;
     theta0 < 0: the cap chamber and node B hold it, poppet at Lx; other
@@ -88,7 +88,7 @@ def simulate(model: Model, t: np.ndarray, u: np.ndarray, z0: np.ndarray | None =
     """Simulate the bench open-loop over sample times ``t`` (s) with inputs
     ``u[k] = (pump speed command rpm, valve 1a, valve 1b)``.
 
-    The commands are interpolated linearly between samples (SPEC 3).
+    The commands are interpolated linearly between samples (docs/model.md, Data format).
     ``z0`` defaults to :func:`static_state` at theta = 0.
     """
     t = np.ascontiguousarray(t, dtype=np.float64)

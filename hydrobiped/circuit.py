@@ -1,4 +1,4 @@
-"""Reference hydraulic direct-drive circuit (SPEC section 1) and its integrator.
+"""Reference hydraulic direct-drive circuit (docs/model.md, Circuit) and its integrator.
 
 Topology (port A feeds the rod side, port B the cap side)::
 
@@ -33,7 +33,7 @@ on each:
   lambda*h <~ 1.4);
 * the pressure floor (cavitation) as a projection: a node below the floor
   is put back on it, the volume that projection creates is booked as
-  cavitation volume (SPEC: not conserved);
+  cavitation volume (not conserved);
 * the poppet: semi-implicit Euler with exact Karnopp stick-slip in the
   zero-band limit (a resting poppet stays while |(p_B - p_A) A_p| <= fs0,
   a moving one that would reverse within a sub-step stops), inelastic stops.
@@ -43,7 +43,7 @@ be checked exactly (``ACC_*``).  Accuracy is checked against scipy Radau
 (rtol 1e-9) with an event-driven hybrid model in ``tests/``.
 
 Two mechanical modes: ``MECH_BENCH`` integrates the reference pendulum load
-(SPEC 2); ``MECH_PRESCRIBED`` moves the joint at the given constant rate over
+(docs/model.md, Bench); ``MECH_PRESCRIBED`` moves the joint at the given constant rate over
 the step (the joint belongs to MuJoCo, which calls :func:`advance` once per
 physics step and applies ``tau = F * dx/dtheta``).
 """

@@ -1,4 +1,4 @@
-"""hydrobiped bench CASE: experiments on the reference bench (SPEC 2)."""
+"""hydrobiped bench CASE: experiments on the reference bench (docs/model.md, Bench)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Measured-data format of SPEC section 3: reading, validation, writing.
+"""Measured-data format of docs/model.md, Data format: reading, validation, writing.
 
 A dataset is a CSV file with one header row of exact column names, one row
 per sample, strictly increasing ``time_s``, and an optional JSON sidecar of
@@ -37,7 +37,7 @@ SIDECAR_NUMBERS = ("load_mass_kg", "load_arm_m", "oil_temp_c", "joint0_deg", "pf
 
 
 class DataError(UserError):
-    """A dataset violates SPEC section 3."""
+    """A dataset violates docs/model.md, Data format."""
 
 
 @dataclass

@@ -7,7 +7,7 @@ sample is logged into a :class:`~hydrobiped.runlog.RunLog`.
 
 Cases (``CASES``): ``sine-0.25`` and ``sine-0.5`` (20 deg amplitude sine,
 0.25 / 0.5 Hz) and ``walking`` (:func:`walking_hip_pitch`).  Each run starts
-at rest at the demand's initial angle (SPEC 3 initial state), runs one
+at rest at the demand's initial angle (initial state of docs/model.md, Bench), runs one
 settling period (one sine period / one gait cycle of two steps) and scores
 the joint error over the next ``periods`` periods (3 sine periods, 2 gait
 cycles = 4 steps for walking).
@@ -111,7 +111,7 @@ CASES = {
 
 
 def _initial_poppet(model: Model, theta0: float) -> float:
-    """SPEC 3 initial poppet position the controller is told (known start)."""
+    """Initial poppet position (docs/model.md, Bench) the controller is told (known start)."""
     return model.pfcv.stroke if theta0 < 0.0 else 0.0
 
 

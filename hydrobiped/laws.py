@@ -1,4 +1,4 @@
-"""Basic hydraulic laws shared by every component (SPEC section 1).
+"""Basic hydraulic laws shared by every component (docs/model.md, Circuit).
 
 One orifice law and one relief law; components compose them.  Scalar,
 numba-compiled, SI units.
@@ -13,7 +13,7 @@ from numba import njit
 __all__ = ["orifice_flow", "orifice_dflow", "relief_flow", "bulk_modulus_eff",
            "P_ATM"]
 
-P_ATM = 101300.0  # Pa, SPEC 4 entrained air
+P_ATM = 101300.0  # Pa, entrained air (docs/model.md, Effect catalogue)
 
 
 @njit(cache=True)
@@ -40,7 +40,7 @@ def relief_flow(p, p_set, g):
 
 @njit(cache=True)
 def bulk_modulus_eff(p, k_oil, x0):
-    """Effective bulk modulus with entrained air (isothermal, SPEC 4).
+    """Effective bulk modulus with entrained air (isothermal; docs/model.md, Effect catalogue).
 
     a = x0*p_atm/(p + p_atm); K_eff = ((1-x0) + a) / ((1-x0)/K + a/(p + p_atm)).
     Returns K for x0 = 0.

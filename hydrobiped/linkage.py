@@ -1,4 +1,4 @@
-"""Four-bar linkage between the cylinder and the output joint (SPEC section 2).
+"""Four-bar linkage between the cylinder and the output joint (docs/model.md, Bench).
 
 Geometry (bench plane, x right, y up, gravity -y):
 

@@ -1,12 +1,12 @@
 """Typed, unit-annotated parameter set of the hydraulic circuit and bench.
 
 One source of truth: every physical constant of the reference circuit and the
-reference bench (SPEC sections 1-2) lives in a TOML file under ``models/``;
+reference bench (docs/model.md, Circuit and Bench) lives in a TOML file under ``models/``;
 this module reads it, converts every value to SI and checks its range.
 
 File keys carry their unit as a suffix (``bore_mm``, ``set_pressure_mpa``,
 ``override_l_per_min_per_mpa``); the dataclass attributes hold SI values
-(m, m^2, m^3, Pa, kg, N, s).  A missing key keeps its default (the SPEC value);
+(m, m^2, m^3, Pa, kg, N, s).  A missing key keeps its default (the reference value);
 an unknown key or section, a value of the wrong type or out of range raises
 :class:`ModelFileError` naming the file, section and key.
 """
@@ -185,7 +185,7 @@ class PFCV:
 
 @dataclass(frozen=True)
 class Linkage:
-    """Planar four-bar of the reference bench (SPEC 2), coordinates in the
+    """Planar four-bar of the reference bench (docs/model.md, Bench), coordinates in the
     bench plane, x right, y up."""
     output_pivot_x: float = q(0.0, "mm")
     output_pivot_y: float = q(0.0, "mm")
@@ -212,7 +212,7 @@ class Load:
 
 @dataclass(frozen=True)
 class Effects:
-    """SPEC section 4 effect catalog; all zero in the nominal model."""
+    """docs/model.md, Effect catalogue effect catalog; all zero in the nominal model."""
     internal_leakage: float = q(0.0, "m3_per_s_pa", 0, doc="C_il, C -> R")
     pump_leakage: float = q(0.0, "m3_per_s_pa", 0, doc="C_pl, A -> B")
     entrained_air: float = q(0.0, "", 0, 0.5, doc="x0 at atmospheric pressure")
@@ -382,7 +382,7 @@ def load_model(path: str | Path | None = None) -> Model:
 
     A file may name ``base = "other.toml"`` (relative to itself, or else a
     bundled model file of that name) whose values it then overrides; keys it
-    omits keep the SPEC defaults otherwise.
+    omits keep the reference defaults otherwise.
     """
     p = Path(path) if path is not None else default_model_path()
     where = str(p)

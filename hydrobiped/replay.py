@@ -1,6 +1,6 @@
-"""Replay: simulate a measured dataset's inputs with a model (SPEC section 3).
+"""Replay: simulate a measured dataset's inputs with a model (docs/model.md, Data format).
 
-The initial state is SPEC 3's: at rest, pump stopped, joint at ``joint0_deg``,
+The initial state is the data format's: at rest, pump stopped, joint at ``joint0_deg``,
 the load held statically (theta0 > 0: rod chamber and node A; theta0 < 0: cap
 chamber and node B), poppet at ``pfcv_y0_mm`` when the sidecar gives it,
 otherwise at the seat that static state implies (0, or Lx for theta0 < 0).

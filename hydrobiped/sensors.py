@@ -1,6 +1,6 @@
 """What a controller sees of the bench: sensor signals, never plant state.
 
-SPEC 2 sensors: pressures at nodes A, B, C, R, the joint angle and the pump
+Bench sensors (docs/model.md): pressures at nodes A, B, C, R, the joint angle and the pump
 speed.  :class:`SensorModel` turns the plant state vector ``z`` into a
 :class:`Sensors` record with the imperfections of the model file's
 ``[sensors]`` section (white Gaussian noise from a seeded numpy Generator, a
