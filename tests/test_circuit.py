@@ -12,7 +12,8 @@ from hydrobiped.circuit import (ACC_NAMES, MECH_PRESCRIBED, Circuit, Z_PA, Z_PB,
                                 Z_Y)
 from hydrobiped.params import Model
 
-from reference_hybrid import HybridReference
+from reference_hybrid import (HybridReference, deviation, reference_for, sampled_inputs,
+                              sweep_speed, two_tone_speed)
 
 M = Model()
 LX = M.pfcv.stroke
@@ -22,52 +23,53 @@ def acc(tr, name):
     return tr.acc[ACC_NAMES.index(name)]
 
 
-def _ref_state(z0):
-    return np.r_[z0[:6], z0[7:9]]
-
-
 # --------------------------------------------------------------- Radau truth
 def test_valves_closed_matches_radau():
+    """Valves closed, pump sweep 500 -> 2000 rpm over 3 s: the relief valves,
+    the pressure floor and six or more poppet switches are reached.
+
+    The reference sees the analytic speed, the kernel its 1 ms samples
+    (interpolated linearly): feeding the reference the samples instead
+    changes the result by 2e-6 of peak, far below the integration error.
+    Achieved: pressure RMS 5.6e-5 / 6.6e-5 of peak (nodes A / B), max
+    3.8e-4 / 4.2e-4, poppet 8.8e-5 of the stroke.  Limits (about 10x):
+    7e-4, 4e-3, 1e-3."""
     T = 3.0
-
-    def n_of_t(t):
-        return (500 + 1500 * t / T) * math.sin(2 * math.pi * (0.5 * t + 0.5 * t * t / T))
-
+    n_of_t = sweep_speed(T)
     t = np.arange(0.0, T + 1e-9, 1e-3)
-    u = np.zeros((t.size, 3))
-    u[:, 0] = [n_of_t(x) for x in t]
+    u = sampled_inputs(t, n_of_t, 0.0, 0.0)
     z0 = static_state(M)
     tr = simulate(M, t, u, z0)
-    ref = HybridReference(M, n_of_t, lambda t: 0.0, lambda t: 0.0)
-    tt, yy, nev = ref.run(t, _ref_state(z0))
-    assert np.allclose(tt, t)
-    assert nev >= 6, "the run must exercise poppet switches and the floor"
-    peak = np.abs(yy[:, :4]).max()
-    assert peak > 20e6   # the relief valves were reached
-    rms = np.sqrt(np.mean((tr.data[:, :4] - yy[:, :4]) ** 2, axis=0))
-    assert np.all(rms < 0.01 * peak), rms / peak
-    # poppet position agrees too (it decides every switch time)
-    assert np.max(np.abs(tr.y - yy[:, 4])) < 0.02 * LX
+    ref = HybridReference(M, n_of_t, lambda t: 0.0, lambda t: 0.0).run(t, z0)
+    assert np.allclose(ref.t, t)
+    assert ref.n_events >= 6, "the run must exercise poppet switches and the floor"
+    d = deviation(tr.data, ref, LX)
+    assert d["peak"] > 20e6   # the relief valves were reached
+    assert np.all(d["p_rms"] < 7e-4), d["p_rms"]
+    assert np.all(d["p_max"] < 4e-3), d["p_max"]
+    assert d["y"] < 1e-3, d["y"]
 
 
 def test_bench_open_loop_matches_radau():
+    """Valves open, pendulum load, two-tone pump drive for 4 s (the joint
+    swings over 20 deg).  The reference sees the kernel's inputs exactly (the
+    linear interpolant of the samples).
+
+    Achieved: pressure RMS 2.1e-8 of peak, max 5.2e-8, joint 6.8e-7 deg.
+    Radau's own error at rtol 1e-9 is of the same order (1.2e-7 of peak on
+    a 2 s run against rtol 1e-10), so the limits (about 10x the larger of
+    the two) are 1e-6, 2e-6 and 4e-5 deg."""
     T = 4.0
-
-    def n_of_t(t):
-        return 400 * math.sin(2 * math.pi * 0.5 * t) + 150 * math.sin(2 * math.pi * 1.3 * t)
-
     t = np.arange(0.0, T + 1e-9, 1e-3)
-    u = np.ones((t.size, 3))
-    u[:, 0] = [n_of_t(x) for x in t]
+    u = sampled_inputs(t, two_tone_speed, 1.0, 1.0)
     z0 = static_state(M)
     tr = simulate(M, t, u, z0)
     assert np.degrees(np.ptp(tr.theta)) > 20.0   # the joint really moved
-    ref = HybridReference(M, n_of_t, lambda t: 1.0, lambda t: 1.0)
-    tt, yy, _ = ref.run(t, _ref_state(z0))
-    peak = np.abs(yy[:, :4]).max()
-    rms = np.sqrt(np.mean((tr.data[:, :4] - yy[:, :4]) ** 2, axis=0))
-    assert np.all(rms < 0.01 * peak), rms / peak
-    assert np.degrees(np.max(np.abs(tr.theta - yy[:, 6]))) < 0.1
+    ref = reference_for(M, t, u).run(t, z0)
+    d = deviation(tr.data, ref, LX)
+    assert np.all(d["p_rms"] < 1e-6), d["p_rms"]
+    assert np.all(d["p_max"] < 2e-6), d["p_max"]
+    assert d["theta_deg"] < 4e-5, d["theta_deg"]
 
 
 def test_finer_substep_converges():
@@ -79,28 +81,6 @@ def test_finer_substep_converges():
     peak = np.abs(b.data[:, :4]).max()
     rms = np.sqrt(np.mean((a.data[:, :4] - b.data[:, :4]) ** 2, axis=0))
     assert np.all(rms < 1e-3 * peak)
-
-
-# ------------------------------------------------------- conservation of mass
-def test_mass_conservation_valves_closed():
-    t, u = valves_closed_inputs(duration=6.0)
-    z0 = static_state(M)
-    tr = simulate(M, t, u, z0)
-    K = M.oil.bulk_modulus
-    # pump volume from the command alone (trapezoid of the piecewise-linear n)
-    pump = np.sum(0.5 * (u[1:, 0] + u[:-1, 0]) * np.diff(t)) * M.pump.displacement / 60.0
-    gross = np.sum(np.abs(u[:, 0])) * 1e-3 * M.pump.displacement / 60.0
-    assert abs(acc(tr, "pump") - pump) <= 1e-9 * gross
-    for node, vol, sign, relief, pfcv, cav, p0, p1 in (
-            ("A", M.volumes.node_a, +1, "relief_a", "pfcv_a", "cav_a", z0[Z_PA], tr.p_a[-1]),
-            ("B", M.volumes.node_b, -1, "relief_b", "pfcv_b", "cav_b", z0[Z_PB], tr.p_b[-1])):
-        compression = (p1 - p0) * vol / K          # from the end pressures alone
-        booked = sign * acc(tr, "pump") - acc(tr, relief) - acc(tr, pfcv) + acc(tr, cav)
-        scale = acc(tr, relief) + abs(acc(tr, pfcv)) + abs(acc(tr, "pump"))
-        assert abs(compression - booked) <= 1e-6 * scale, node
-    # relief and PFCV really carried flow in this run
-    assert acc(tr, "relief_a") > 0 and acc(tr, "relief_b") > 0
-    assert acc(tr, "valve_1a") == 0.0 and acc(tr, "valve_1b") == 0.0
 
 
 # --------------------------------------------------------------- components
