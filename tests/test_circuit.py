@@ -83,6 +83,10 @@ def test_finer_substep_converges():
     assert np.all(rms < 1e-3 * peak)
 
 
+# Mass balance: tests/test_reference_effects.py checks the kernel's pressures
+# and volumes against the flows the independent reference integrates.
+
+
 # --------------------------------------------------------------- components
 @pytest.mark.parametrize("n", [600.0, 1500.0, -600.0, -1500.0])
 def test_pump_relief_holds_set_plus_override(n):
