@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from hydrobiped.bench import poppet_switches, simulate, static_state, valves_closed_inputs
-from hydrobiped.circuit import (ACC_NAMES, MECH_PRESCRIBED, Circuit, Z_PA, Z_PB, Z_PC,
-                                Z_Y)
+from hydrobiped.circuit import (ACC_NAMES, K_PCD, MECH_PRESCRIBED, Circuit, Z_PA, Z_PB,
+                                Z_PC, Z_Y, cylinder_force, pfcv_area)
 from hydrobiped.params import Model
 
 from reference_hybrid import (HybridReference, deviation, reference_for, sampled_inputs,
@@ -98,6 +98,55 @@ def test_pump_relief_holds_set_plus_override(n):
     expect = M.pump_relief.set_pressure + q / M.pump_relief.override
     p = c.z[Z_PA] if n > 0 else c.z[Z_PB]
     assert p == pytest.approx(expect, abs=2e3)
+
+
+@pytest.mark.parametrize("n", [8000.0, -8000.0])
+def test_pump_speed_limit_clips_the_command(n):
+    """A command beyond the speed limit runs the pump at the limit: the
+    discharging port holds the relief setting plus the override of the
+    limited flow D * 6000 rpm."""
+    c = Circuit(M)
+    c.reset()
+    for _ in range(800):
+        c.step(n, 0.0, 0.0)
+    q = M.pump.displacement * 6000.0 / 60.0
+    expect = M.pump_relief.set_pressure + q / M.pump_relief.override
+    p = c.z[Z_PA] if n > 0 else c.z[Z_PB]
+    assert p == pytest.approx(expect, abs=2e3)
+
+
+@pytest.mark.parametrize("x_mm,v", [(-1.5, -0.02), (-0.5, 0.03), (20.0, 0.05), (66.0, -0.1),
+                                    (132.8, 0.04), (134.0, -0.01)])
+def test_cylinder_force_law_with_end_stops_and_friction(x_mm, v):
+    """The kernel's cylinder force against the reference's own law (written
+    from the specification): pressure force, seal friction and the end stops
+    (spring 1e7 N/m, damper 1e4 N s/m outside [0, 132] mm), which no bench
+    motion reaches (the four-bar keeps x in 38.8 .. 102.5 mm)."""
+    m = M.replace(effects={"cylinder_friction_coulomb": 40.0, "cylinder_friction_viscous": 300.0})
+    pc, pr = 3.1e6, 1.7e6
+    ref = HybridReference(m, lambda t: 0.0, lambda t: 0.0, lambda t: 0.0)
+    expect = ref.cylinder_force(pc, pr, x_mm * 1e-3, v)
+    got = cylinder_force(Circuit(m).P, x_mm * 1e-3, v, pc, pr)
+    assert got == pytest.approx(expect, rel=1e-12, abs=1e-9)
+
+
+@pytest.mark.parametrize("drilling_mm", [2.0, 5.0])
+def test_pfcv_port_area_law(drilling_mm):
+    """The kernel's PFCV port flow area against the reference's law,
+    min(pi d2 lift, seat annulus, tank drilling), at lifts where each term is
+    the smallest.  With the nominal 2 mm drilling (3.14 mm^2) the seat
+    annulus (12.6 mm^2) is never the smallest, so no run depends on the rod
+    diameter; a 5 mm drilling (19.6 mm^2) makes it the limit."""
+    m = M.replace(**{"pfcv.tank_passage_diameter": drilling_mm * 1e-3})
+    ref = HybridReference(m, lambda t: 0.0, lambda t: 0.0, lambda t: 0.0)
+    P = Circuit(m).P
+    for lift_mm in (0.0, 0.03, 0.15, 0.4, 0.8, 1.5, 2.0):
+        lift = lift_mm * 1e-3
+        got = P[K_PCD] * pfcv_area(P, lift)
+        assert got == pytest.approx(ref.pfcv_cda(lift), rel=1e-12, abs=0.0), lift_mm
+    annulus = math.pi / 4 * (m.pfcv.seat_diameter ** 2 - m.pfcv.rod_diameter ** 2)
+    at_full = ref.pfcv_cda(2e-3) / m.pfcv.cd
+    assert (at_full == pytest.approx(annulus)) == (drilling_mm == 5.0)
 
 
 def test_variable_relief_holds_set_plus_override():

@@ -24,7 +24,7 @@ from hydrobiped.effects import apply_effect
 from hydrobiped.linkage import geometry_array, kinematics
 from hydrobiped.params import Model
 
-from reference_hybrid import (QUAD_NAMES, HybridReference, deviation, reference_for,
+from reference_hybrid import (QUAD_NAMES, HybridReference, RefRun, deviation, reference_for,
                               sampled_inputs, sweep_speed, two_tone_speed)
 
 M = Model()
@@ -38,12 +38,16 @@ class Case:
     values: dict           # effect parameters, SI
     limits: dict           # deviation limits: p_rms, p_max, y, theta_deg, n
     achieved: str          # what the limits are 10x of (for the reader)
+    early: dict | None = None   # bench: limits before the poppet first moves
 
 
 # Limits are about 10x what is achieved (stated per case).  On the bench the
 # poppet leaves its seat and stalls (after 1.7 s) and seats again (2.46 s)
 # while the pendulum swings: the kernel's first-order stick-slip poppet step
-# makes the larger deviations there (they halve with the sub-step).
+# makes the larger deviations there (they halve with the sub-step).  Before
+# the poppet first moves the bench runs are checked again with limits about
+# 10x what is achieved there, which sees a few percent of the seal's viscous
+# coefficient.
 CASES = {
     "pump_leakage": Case("closed", {"C_pl": 1e-12},
                          dict(p_rms=5e-4, p_max=4e-3, y=9e-4),
@@ -56,10 +60,15 @@ CASES = {
                       "p_rms 6.7e-5, p_max 4.0e-4, y 8.1e-5, n 0.012 rpm"),
     "internal_leakage": Case("bench", {"C_il": 2e-12},
                              dict(p_rms=4e-3, p_max=3e-2, y=1e-2, theta_deg=0.2),
-                             "p_rms 4.0e-4, p_max 3.1e-3, y 1.0e-3, theta 0.019 deg"),
+                             "p_rms 4.0e-4, p_max 3.1e-3, y 1.0e-3, theta 0.019 deg; "
+                             "early: p_rms 3.0e-7, p_max 7.5e-7, theta 1.2e-5 deg",
+                             dict(p_rms=3e-6, p_max=8e-6, theta_deg=1.2e-4)),
     "cylinder_friction": Case("bench", {"F_c": 40.0, "b_c": 300.0},
                               dict(p_rms=3e-3, p_max=2e-2, y=8e-3, theta_deg=0.2),
-                              "p_rms 3.3e-4, p_max 1.6e-3, y 8.3e-4, theta 0.017 deg"),
+                              "p_rms 3.3e-4, p_max 1.6e-3, y 8.3e-4, theta 0.017 deg; "
+                              "early: p_rms 3.5e-8, p_max 1.1e-7, theta 1.7e-6 deg (Radau's "
+                              "own error is ~1e-7, so 10x that)",
+                              dict(p_rms=1e-6, p_max=2e-6, theta_deg=4e-5)),
 }
 BALANCE = ("pump_leakage", "internal_leakage")   # these runs also integrate every flow
 
@@ -96,14 +105,31 @@ def runs():
     return functools.cache(_run)   # each case integrated once per module
 
 
+def _check(name, d, limits, window):
+    for key, limit in limits.items():
+        val = np.max(d[key])
+        assert val < limit, f"{name} ({window}): {key} = {val:.3g} (limit {limit:g})"
+
+
+def _before_poppet_moves(r: Run):
+    """Kernel rows and reference run restricted to the samples before the
+    reference's poppet first leaves rest."""
+    t1 = min(te for te, kind in r.ref.events if kind.startswith("start"))
+    sel = r.t < t1
+    assert sel.sum() > 1000          # at least 1 s of swinging before that
+    ref = RefRun(r.t[sel], r.ref.z[sel], r.ref.force[sel], 0, [], None)
+    return r.kernel.data[sel], ref
+
+
 @pytest.mark.parametrize("name", list(CASES))
 def test_effect_matches_radau(runs, name):
     r = runs(name)
-    lim = CASES[name].limits
-    d = deviation(r.kernel.data, r.ref, LX)
-    for key, limit in lim.items():
-        val = np.max(d[key])
-        assert val < limit, f"{name}: {key} = {val:.3g} (limit {limit:g})"
+    case = CASES[name]
+    lim = case.limits
+    _check(name, deviation(r.kernel.data, r.ref, LX), lim, "whole run")
+    if case.early is not None:
+        z, ref = _before_poppet_moves(r)
+        _check(name, deviation(z, ref, LX), case.early, "poppet at rest")
     # the effect is far above the tolerance: leaving it out fails by >= 20x
     # (measured: 34x for entrained air .. 500x for the pump leak)
     d0 = deviation(r.nominal.data, r.ref, LX)
