@@ -73,14 +73,14 @@ def test_bench_open_loop_matches_radau():
 
 
 def test_finer_substep_converges():
-    """Halving the sub-step changes the valves-closed run by far less than the
-    Radau tolerance above (the scheme is converged at the default)."""
+    """A 5x finer sub-step changes the valves-closed run by 3.6e-5 of peak
+    (RMS), about the deviation from Radau above; limit 4e-4."""
     t, u = valves_closed_inputs(duration=4.0)
     a = simulate(M, t, u)
     b = simulate(M.replace(**{"integration.max_substep": 5e-6}), t, u)
     peak = np.abs(b.data[:, :4]).max()
     rms = np.sqrt(np.mean((a.data[:, :4] - b.data[:, :4]) ** 2, axis=0))
-    assert np.all(rms < 1e-3 * peak)
+    assert np.all(rms < 4e-4 * peak), rms / peak
 
 
 # Mass balance: tests/test_reference_effects.py checks the kernel's pressures
@@ -90,6 +90,8 @@ def test_finer_substep_converges():
 # --------------------------------------------------------------- components
 @pytest.mark.parametrize("n", [600.0, 1500.0, -600.0, -1500.0])
 def test_pump_relief_holds_set_plus_override(n):
+    """Steady relief: the kernel's fixed point is the law itself (achieved
+    5e-8 Pa); limit 1 Pa."""
     c = Circuit(M)
     c.reset()
     for _ in range(1500):
@@ -97,14 +99,14 @@ def test_pump_relief_holds_set_plus_override(n):
     q = M.pump.displacement * abs(n) / 60.0
     expect = M.pump_relief.set_pressure + q / M.pump_relief.override
     p = c.z[Z_PA] if n > 0 else c.z[Z_PB]
-    assert p == pytest.approx(expect, abs=2e3)
+    assert p == pytest.approx(expect, abs=1.0)
 
 
 @pytest.mark.parametrize("n", [8000.0, -8000.0])
 def test_pump_speed_limit_clips_the_command(n):
     """A command beyond the speed limit runs the pump at the limit: the
     discharging port holds the relief setting plus the override of the
-    limited flow D * 6000 rpm."""
+    limited flow D * 6000 rpm (achieved 5e-8 Pa; limit 1 Pa)."""
     c = Circuit(M)
     c.reset()
     for _ in range(800):
@@ -112,7 +114,7 @@ def test_pump_speed_limit_clips_the_command(n):
     q = M.pump.displacement * 6000.0 / 60.0
     expect = M.pump_relief.set_pressure + q / M.pump_relief.override
     p = c.z[Z_PA] if n > 0 else c.z[Z_PB]
-    assert p == pytest.approx(expect, abs=2e3)
+    assert p == pytest.approx(expect, abs=1.0)
 
 
 @pytest.mark.parametrize("x_mm,v", [(-1.5, -0.02), (-0.5, 0.03), (20.0, 0.05), (66.0, -0.1),
@@ -160,7 +162,7 @@ def test_variable_relief_holds_set_plus_override():
         c.step(n, 0.0, 1.0)
     q = M.pump.displacement * abs(n) / 60.0
     expect = M.variable_relief.set_pressure + q / M.variable_relief.override
-    assert c.z[Z_PC] == pytest.approx(expect, abs=2e3)
+    assert c.z[Z_PC] == pytest.approx(expect, abs=1.0)
 
 
 def test_pfcv_connects_low_pressure_port_and_switches_after_reversal():
