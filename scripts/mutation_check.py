@@ -155,8 +155,13 @@ def print_table(rows) -> None:
     print(f"\n{caught} of {len(used)} perturbed constants caught")
 
 
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        self.exit(2, f"hydrobiped: error: {message}\n")
+
+
 def parse_args(argv):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = _Parser(description=__doc__.splitlines()[0])
     ap.add_argument("--percent", type=float, default=4.0, help="perturbation in %% (default 4)")
     ap.add_argument("--only", help="comma-separated sections or section.field names")
     ap.add_argument("--jobs", type=int, default=1, help="parallel test runs (default 1)")
@@ -176,8 +181,11 @@ def parse_args(argv):
 def main(argv=None) -> int:
     a = parse_args(argv)
     items = constants(a.only)
-    if not items:
-        print(f"hydrobiped: error: --only {a.only!r} names no constant", file=sys.stderr)
+    known = {k for k, *_ in constants(None)} | set(CIRCUIT_SECTIONS)
+    bad = [w for w in (a.only.split(",") if a.only else []) if w not in known]
+    if bad:
+        print(f"hydrobiped: error: --only: {bad[0]!r} is not a circuit section or "
+              "section.field (e.g. pfcv or pfcv.mass)", file=sys.stderr)
         return 2
     with tempfile.TemporaryDirectory(prefix="hydrobiped-mutation-") as cache:
         tests = a.tests.split(",")
