@@ -29,7 +29,7 @@ def run(args) -> int:
     model = load_model(args.model)
     ds = read_dataset(args.data)
     tr = replay(ds, model, args.settle)
-    cols = simulated_columns(ds, tr)
+    cols = simulated_columns(ds, tr, model)
     write_dataset(args.out, cols)
     res = {}
     for c in ("p_a_mpa", "p_b_mpa", "p_cap_mpa", "p_rod_mpa", "joint_deg"):

@@ -234,6 +234,20 @@ class Sensors:
 
 
 @dataclass(frozen=True)
+class Calibration:
+    """Calibration of a particular rig (written by ``diagnose --write-model``;
+    all neutral by default): the load-mass factor over the dataset's stated
+    nominal and the constant offsets of the pressure sensors, which a replay
+    adds to the simulated pressures."""
+    load_mass_scale: float = q(1.0, "", 0, lo_open=True,
+                               doc="x the load mass the dataset's sidecar states")
+    p_a_offset: float = q(0.0, "mpa", doc="p_A sensor offset")
+    p_b_offset: float = q(0.0, "mpa", doc="p_B sensor offset")
+    p_cap_offset: float = q(0.0, "mpa", doc="p_cap sensor offset")
+    p_rod_offset: float = q(0.0, "mpa", doc="p_rod sensor offset")
+
+
+@dataclass(frozen=True)
 class Integration:
     control_period: float = q(1e-3, "s", 0, lo_open=True, doc="plant step dt default")
     max_substep: float = q(2.5e-5, "s", 0, 1e-4, lo_open=True,
@@ -253,6 +267,7 @@ SECTIONS: dict[str, type] = {
     "load": Load,
     "effects": Effects,
     "sensors": Sensors,
+    "calibration": Calibration,
     "integration": Integration,
 }
 
@@ -274,6 +289,7 @@ class Model:
     load: Load = field(default_factory=Load)
     effects: Effects = field(default_factory=Effects)
     sensors: Sensors = field(default_factory=Sensors)
+    calibration: Calibration = field(default_factory=Calibration)
     integration: Integration = field(default_factory=Integration)
     name: str = "reference-bench"
     source: str = ""

@@ -26,11 +26,14 @@ SETTLE_S = 0.1
 
 
 def model_for_dataset(model: Model, ds: Dataset) -> Model:
-    """Apply the sidecar's load and oil temperature to the model."""
+    """Apply the sidecar's load and oil temperature to the model (the load
+    mass times the model's calibrated ``load_mass_scale``, 1 by default)."""
     side = ds.sidecar
     load = model.load
     if "load_mass_kg" in side:
         load = dataclasses.replace(load, mass=float(side["load_mass_kg"]))
+    if model.calibration.load_mass_scale != 1.0:
+        load = dataclasses.replace(load, mass=load.mass * model.calibration.load_mass_scale)
     if "load_arm_m" in side:
         load = dataclasses.replace(load, arm=float(side["load_arm_m"]))
     oil = model.oil
@@ -55,11 +58,15 @@ def replay(ds: Dataset, model: Model, settle_s: float = SETTLE_S) -> Trace:
     return tr
 
 
-def simulated_columns(ds: Dataset, tr: Trace) -> dict[str, np.ndarray]:
-    """The dataset's column names, filled with simulated values (inputs copied)."""
+def simulated_columns(ds: Dataset, tr: Trace, model: Model | None = None) -> dict[str, np.ndarray]:
+    """The dataset's column names, filled with simulated values (inputs
+    copied); pressures plus the model's calibrated sensor offsets when given."""
+    cal = model.calibration if model is not None else None
+    off = ((cal.p_a_offset, cal.p_b_offset, cal.p_cap_offset, cal.p_rod_offset)
+           if cal is not None else (0.0, 0.0, 0.0, 0.0))
     sim = {
-        "p_a_mpa": tr.p_a / 1e6, "p_b_mpa": tr.p_b / 1e6,
-        "p_cap_mpa": tr.p_c / 1e6, "p_rod_mpa": tr.p_r / 1e6,
+        "p_a_mpa": (tr.p_a + off[0]) / 1e6, "p_b_mpa": (tr.p_b + off[1]) / 1e6,
+        "p_cap_mpa": (tr.p_c + off[2]) / 1e6, "p_rod_mpa": (tr.p_r + off[3]) / 1e6,
         "joint_deg": np.degrees(tr.theta), "pump_speed_rpm": tr.n,
     }
     out = {}
