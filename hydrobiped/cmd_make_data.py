@@ -8,7 +8,8 @@ from .dataset import write_dataset
 from .effects import EFFECT_NAMES, SCENARIOS, get_effect, parse_effect_spec
 from .errors import UserError
 from .params import load_model
-from .synth import DEFAULT_NOISE_MPA, JOINT_NOISE_DEG, SPEED_NOISE_RPM, make_dataset
+from .synth import (DEFAULT_NOISE_MPA, JOINT_NOISE_DEG, PRESSURE_COLUMNS, RIG_CONSTANTS,
+                    SPEED_NOISE_RPM, make_dataset)
 
 HELP = "write a synthetic measured dataset"
 
@@ -43,6 +44,58 @@ def add_arguments(p):
                         "against the nominal model; default 1)")
     p.add_argument("--model", help="model file (default models/reference_bench.toml)")
     p.add_argument("--out", required=True, help="output CSV (sidecar written next to it)")
+    _add_bench_arguments(p)
+
+
+def _add_bench_arguments(p):
+    """Options that make the data bench-like (issue 13)."""
+    p.add_argument("--rig", action="append", default=[], metavar="NAME=FACTOR",
+                   help="scale a rig constant of the data's model ("
+                        + ", ".join(RIG_CONSTANTS) + "; the sidecar keeps stating the "
+                        "nominal load mass); repeatable, e.g. --rig bulk_modulus=1.08")
+    p.add_argument("--pressure-offset", action="append", default=[], metavar="COLUMN=MPA",
+                   help="constant offset of a pressure sensor (" + ", ".join(PRESSURE_COLUMNS)
+                        + "); repeatable")
+    p.add_argument("--noise-tau", type=float, default=0.0, metavar="S",
+                   help="correlation time of the (first-order Gauss-Markov) noise, s "
+                        "(default 0: white)")
+    p.add_argument("--joint-noise-deg", type=float, default=JOINT_NOISE_DEG,
+                   help=f"joint angle noise sd, deg (default {JOINT_NOISE_DEG})")
+    p.add_argument("--substep", type=float, default=None, metavar="S",
+                   help="the data model's integration sub-step, s (default: the model "
+                        "file's)")
+
+
+def _pairs(items, option: str, known, lo: float, hi: float) -> dict:
+    out = {}
+    for spec in items:
+        name, sep, val = spec.partition("=")
+        name = name.strip()
+        if name not in known or not sep:
+            raise UserError(f"{option} {spec}: expected NAME=VALUE with NAME one of "
+                            f"{', '.join(known)}")
+        try:
+            v = float(val)
+        except ValueError:
+            raise UserError(f"{option} {spec}: not a number: {val!r}") from None
+        if not (lo <= v <= hi):
+            raise UserError(f"{option} {spec}: {v:g} out of range {lo:g}..{hi:g}")
+        out[name] = v
+    return out
+
+
+def _bench_options(args) -> dict:
+    if not (0.0 <= args.noise_tau <= 1.0):
+        raise UserError(f"--noise-tau must be in 0..1 s, got {args.noise_tau:g}")
+    if not (0.0 <= args.joint_noise_deg < 10.0):
+        raise UserError(f"--joint-noise-deg must be in 0..10 deg, got {args.joint_noise_deg:g}")
+    if args.substep is not None and not (1e-7 <= args.substep <= 1e-4):
+        raise UserError(f"--substep must be in 1e-7..1e-4 s, got {args.substep:g}")
+    return {"rig": _pairs(args.rig, "--rig", RIG_CONSTANTS, 0.2, 5.0),
+            "offsets_mpa": _pairs(args.pressure_offset, "--pressure-offset",
+                                  PRESSURE_COLUMNS, -10.0, 10.0),
+            "noise_tau": args.noise_tau, "joint_noise_deg": args.joint_noise_deg,
+            "max_substep": args.substep}
 
 
 def run(args) -> int:
@@ -66,10 +119,11 @@ def run(args) -> int:
                         f"{args.bulk_modulus_scale:g}")
     if not str(args.out).endswith(".csv"):
         raise UserError(f"--out {args.out}: the dataset file name must end in .csv")
+    bench = _bench_options(args)
     model = load_model(args.model)
     cols, side, _ = make_dataset(model, args.scenario, effects, args.noise_mpa, args.seed,
                                  args.duration, 1.0 / args.rate, args.bulk_modulus_scale,
-                                 args.out)
+                                 args.out, **bench)
     write_dataset(args.out, cols, side)
     eff = ", ".join(f"{k}(" + ", ".join(f"{n}={v:g}" for n, v in d.items()) + ")"
                     for k, d in effects.items()) or "none"

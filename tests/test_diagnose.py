@@ -9,8 +9,13 @@ and the data, nothing else.
 Datasets are 6 s at 1 kHz (the benchmark, scripts/diagnose_speed.py, uses
 the full 12 s): the valves-closed pattern then sweeps 300 -> 2000 rpm and
 0.2 -> 1 Hz in 6 s, the open-loop pattern is the same sum of cosines cut at
-6 s.  The held-out part is the last 2 s.  Budget: about 3-4 minutes for
-the file on the 2-core project machine.
+6 s.  The gain is measured on the test part (the last 20 %).
+
+These are the issue-6 data (the fitter's own simulator, white noise, only K
+off): a regression check that such data are still named as before, on a
+subset of the catalog to keep the budget; the bench-like data of issue 13
+(nuisances, offsets, coloured noise, another sub-step) are in
+tests/test_diagnose_bench.py.
 """
 
 from __future__ import annotations
@@ -26,7 +31,7 @@ import pytest
 from hydrobiped.cli import main
 from hydrobiped.dataset import Dataset, write_dataset
 from hydrobiped.diagnose import diagnose
-from hydrobiped.effects import CATALOG, EQUIVALENT, SCENARIOS, get_effect
+from hydrobiped.effects import EQUIVALENT, get_effect
 from hydrobiped.params import load_model
 from hydrobiped.replay import replay
 from hydrobiped.synth import make_dataset
@@ -36,8 +41,8 @@ NOISE_MPA = 0.02
 TOL = 0.25          # parameter within +-25 %
 MIN_GAIN = 0.5      # held-out RMS reduction on the channels the effect moves
 
-CASES = [(sc, "none") for sc in SCENARIOS] + [
-    (sc, e.name) for e in CATALOG for sc in SCENARIOS if sc in e.scenarios]
+CASES = [("valves-closed", "none"), ("valves-closed", "motor_lag"),
+         ("bench-open-loop", "internal_leakage"), ("bench-open-loop", "cylinder_friction")]
 
 _cache: dict = {}
 
@@ -78,7 +83,7 @@ def moved_channels(ds, mdata, effect, d) -> list[str]:
     e = get_effect(effect)
     off = mdata.replace(**{p.field: 0.0 for p in e.params})
     a, b = replay(ds, mdata), replay(ds, off)
-    ho = ds.t >= d.split_time
+    ho = ds.t >= d.test_time
     out = []
     sig = {"p_a_mpa": ("p_a", 1e-6), "p_b_mpa": ("p_b", 1e-6), "p_cap_mpa": ("p_c", 1e-6),
            "p_rod_mpa": ("p_r", 1e-6), "joint_deg": ("theta", 180 / math.pi),
@@ -144,8 +149,10 @@ def test_air_and_motor_lag_told_apart_from_pressures_alone(truth, other):
 @pytest.mark.slow
 def test_valves_closed_does_not_claim_unobservable_effects():
     ds, vals, ks, mdata, d = case("valves-closed", "pump_leakage")
-    tried = {c.effect for c in d.ranking}
+    tried = {c.effect for c in d.ranking if len(c.effects) <= 1}
     assert tried == {"none", "pump_leakage", "entrained_air", "motor_lag"}
+    for c in d.ranking:
+        assert set(c.effects) <= {"pump_leakage", "entrained_air", "motor_lag"}
 
 
 def test_json_cli_and_write_model(tmp_path, capsys):
@@ -159,13 +166,15 @@ def test_json_cli_and_write_model(tmp_path, capsys):
     assert main(["diagnose", str(data), "--json", "--quiet", "--effects",
                  "motor_lag,pump_leakage", "--write-model", str(mf)]) == 0
     res = json.loads(capsys.readouterr().out)
-    for k in ("cause", "parameters", "uncertainty", "nominal_rmse", "extended_rmse",
-              "gain", "ranking", "equivalent"):
+    for k in ("cause", "causes", "parameters", "uncertainty", "nominal_rmse",
+              "extended_rmse", "gain", "ranking", "equivalent", "nuisance"):
         assert k in res
-    assert res["cause"] == "motor_lag"
+    assert res["cause"] == "motor_lag" and res["causes"] == ["motor_lag"]
     assert abs(res["parameters"]["tau_m"] / 0.03 - 1) < TOL
     assert res["uncertainty"]["tau_m"] > 0
-    assert {r["effect"] for r in res["ranking"]} == {"none", "motor_lag", "pump_leakage"}
+    assert {r["effect"] for r in res["ranking"]} == {"none", "motor_lag", "pump_leakage",
+                                                     "motor_lag+pump_leakage"}
+    assert res["nuisance"]["bulk_modulus"]["sigma"] > 0
     m = load_model(mf)
     assert abs(m.effects.motor_lag / res["parameters"]["tau_m"] - 1) < 1e-9
     sim = tmp_path / "sim.csv"
