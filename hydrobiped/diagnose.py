@@ -21,8 +21,9 @@ Procedure (:func:`diagnose`; the README's diagnosis section says why):
    ``none`` fit leaves almost as uncertain as its prior is held at the
    nominal value for every candidate.
 5. **Candidates**: ``none``, each observable single effect (start from a
-   5-point scan of its main parameter), then pairs of the best three singles
-   (start from both singles' fits), each by a growing-horizon least-squares
+   5-point scan of its main parameter), then the best single paired with each
+   of the next two (start from both singles' fits; never the two leaks with valves open,
+   which act alike there), each by a growing-horizon least-squares
    fit (:mod:`hydrobiped.diagnose_fit`), candidates of a stage in parallel
    processes (:mod:`hydrobiped.diagnose_search`).
 6. **Criterion**: BIC of the whitened validation residual.  A single effect
@@ -327,14 +328,14 @@ def _say_candidate(say, c: Candidate) -> None:
         f"nuisances {c.none_alike:.1f}); {c.nfev} simulations, {c.seconds:.1f} s")
 
 
-def _search(prob, pool, max_nfev, horizons, dt, say, names, pairs):
+def _search(prob, pool, max_nfev, horizons, dt, say, names, pairs, scenario):
     """`none`, singles, pairs; the noise model; every candidate judged."""
     c0, held = _calibrate_none(prob, max_nfev, horizons, dt, say, pool)
     singles = fit_singles(prob, c0, names, max_nfev, horizons, pool) if names else []
     noise_p = _noise_from_best(prob, [c0] + singles, dt)
     for c in [c0] + singles:
         c.criterion = criterion(c, noise_p)        # preliminary: picks the pairs
-    doubles = fit_pairs(prob, singles, max_nfev, horizons, pool) \
+    doubles = fit_pairs(prob, singles, max_nfev, horizons, pool, scenario) \
         if pairs and len(singles) > 1 else []
     noise_m = _noise_from_best(prob, [c0] + singles + doubles, dt)
     for c in [c0] + singles + doubles:
@@ -368,7 +369,7 @@ def diagnose(ds: Dataset, model: Model, *, decimate: int | None = None,
     try:
         c0, held, singles, doubles, noise_m = _search(prob, pool, max_nfev, horizons, dt, say,
                                                      _candidate_names(chans, scenario, effects),
-                                                     pairs)
+                                                     pairs, scenario)
     finally:
         pool.close()
     best, equivalent, ref = select(c0, singles, doubles)

@@ -21,7 +21,7 @@ import numpy as np
 from .calibration import get_nuisance
 from .diagnose_fit import (FINAL_TOL, Candidate, FitProblem, fill, fit, lsq, resid_task,
                            score, timed)
-from .effects import get_effect
+from .effects import EQUIVALENT, get_effect
 
 __all__ = ["fit_none", "fit_singles", "fit_pairs", "available_cores", "PAIR_POOL", "Workers"]
 
@@ -192,14 +192,20 @@ def _pair_task(args) -> Candidate:
     return timed(prob, c, t0, n0)
 
 
-def pair_list(singles: list[Candidate]) -> list[tuple[str, str]]:
+def pair_list(singles: list[Candidate], scenario: str) -> list[tuple[str, str]]:
     """The best single (by the validation criterion) paired with each of the
-    next ``PAIR_POOL - 1``."""
-    top = [c.effects[0] for c in sorted(singles, key=lambda c: c.criterion)[:PAIR_POOL]]
-    return [tuple(sorted((top[0], other))) for other in top[1:]]
+    next ``PAIR_POOL - 1`` that is not its equivalent law in this scenario
+    (the two leaks with valves open: such a pair cannot be told apart)."""
+    order = [c.effects[0] for c in sorted(singles, key=lambda c: c.criterion)]
+    if not order:
+        return []
+    same = {p for pair in EQUIVALENT.get(scenario, ()) if order[0] in pair for p in pair}
+    others = [n for n in order[1:] if n not in same][:PAIR_POOL - 1]
+    return [tuple(sorted((order[0], other))) for other in others]
 
 
-def fit_pairs(prob, singles: list[Candidate], max_nfev, horizons, pool) -> list[Candidate]:
+def fit_pairs(prob, singles: list[Candidate], max_nfev, horizons, pool,
+              scenario: str) -> list[Candidate]:
     by = {c.effects[0]: c for c in singles}
-    tasks = [(p, by[p[0]], by[p[1]], max_nfev, horizons) for p in pair_list(singles)]
+    tasks = [(p, by[p[0]], by[p[1]], max_nfev, horizons) for p in pair_list(singles, scenario)]
     return pool.map(_pair_task, tasks)
