@@ -21,8 +21,9 @@ HELP = "find what the model gets wrong on measured data"
 def add_arguments(p):
     p.description = (
         "Replay the model on a measured dataset (SPEC 3), show where it is wrong, "
-        "fit 'none', every SPEC 4 effect the data can observe and pairs of the best "
-        "three, each together with the rig's calibration nuisances (bulk modulus, valve "
+        "fit 'none', every SPEC 4 effect the data can observe and the best single "
+        "paired with each of the next two, each together with the rig's calibration "
+        "nuisances (bulk modulus, valve "
         "CdA, PFCV fs0, poppet mass, load mass, pressure offsets) on the first 60 % of "
         "the record; choose on the next 20 % (BIC of the whitened residual: an effect "
         f"must beat 'none' by {DELTA_BIC:g}, a pair also both its singles), report the "

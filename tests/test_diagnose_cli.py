@@ -53,6 +53,7 @@ def _make(tmp_path, name, extra, duration="4"):
 @pytest.mark.parametrize("effect", [[], ["--effect", "motor_lag=0.03"]], ids=["none", "lag"])
 def test_write_model_replays_the_bench(tmp_path, capsys, effect):
     data = _make(tmp_path, "d", effect)
+    capsys.readouterr()
     mf = tmp_path / "cal.toml"
     assert main(["diagnose", str(data), "--json", "--quiet", "--write-model", str(mf)]) == 0
     res = json.loads(capsys.readouterr().out)
@@ -126,3 +127,23 @@ def test_make_data_coloured_noise_and_offsets(tmp_path):
     assert abs(np.std(x) / 0.03 - 1) < 0.2
     r1 = np.corrcoef(x[1:] - 0.05, x[:-1] - 0.05)[0, 1]
     assert abs(r1 - np.exp(-0.1)) < 0.05       # lag-1 correlation of a 10 ms Gauss-Markov
+
+
+def test_result_does_not_depend_on_the_number_of_workers():
+    from pathlib import Path
+
+    from hydrobiped.dataset import Dataset
+    from hydrobiped.diagnose import diagnose
+    from hydrobiped.params import load_model
+    from hydrobiped.synth import make_dataset
+
+    m = load_model()
+    cols, side, _ = make_dataset(m, "valves-closed", {"motor_lag": {"tau_m": 0.02}}, 0.02,
+                                 seed=4, duration=2.5, rig={"bulk_modulus": 0.95})
+    ds = Dataset(Path("w.csv"), cols, side)
+    a = diagnose(ds, m, effects=["motor_lag", "entrained_air"], workers=1)
+    b = diagnose(ds, m, effects=["motor_lag", "entrained_air"], workers=2)
+    assert a.cause == b.cause == "motor_lag"
+    assert [c.effect for c in a.ranking] == [c.effect for c in b.ranking]
+    assert [c.criterion for c in a.ranking] == [c.criterion for c in b.ranking]
+    assert a.best.params == b.best.params and a.best.scales == b.best.scales
