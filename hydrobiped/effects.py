@@ -1,6 +1,6 @@
-"""The effect catalog of SPEC section 4, as data.
+"""The effect catalog of docs/model.md, Effect catalogue, as data.
 
-Each :class:`Effect` names its parameters (SPEC names ``C_il``, ``C_pl``,
+Each :class:`Effect` names its parameters (catalogue names ``C_il``, ``C_pl``,
 ``x0``, ``F_c``, ``b_c``, ``tau_m``) with their SI unit, the model field each
 maps to (``effects.*`` of :class:`hydrobiped.params.Effects`), hard bounds for
 a fit, a *plausible* range (what a real rig of this size shows; synthetic
@@ -19,7 +19,7 @@ Observability (what the physics allows, not what a fit happens to find):
 * ``bench-open-loop`` (valves open, pendulum load): every effect is
   observable, but a pump leak A->B and a piston leak C->R act almost alike
   (the open valves tie A to R and B to C): they are *equivalent*
-  explanations of such data (SPEC 4).
+  explanations of such data (docs/model.md, Effect catalogue).
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ SCENARIOS = ("valves-closed", "bench-open-loop")
 
 @dataclass(frozen=True)
 class Param:
-    name: str            # SPEC name
+    name: str            # catalogue name
     field: str           # dotted Model field, e.g. "effects.motor_lag"
     unit: str            # SI unit, for reports
     lo: float            # hard bounds for the fit (SI)
@@ -88,7 +88,7 @@ CATALOG: tuple[Effect, ...] = (
         PRESSURES + ("joint_deg",), ("valves-closed", "bench-open-loop")),
     Effect(
         "entrained_air",
-        "undissolved air, isothermal, K_eff(p) at every node (SPEC 4)",
+        "undissolved air, isothermal, K_eff(p) at every node (docs/model.md, Effect catalogue)",
         (Param("x0", "effects.entrained_air", "1", 1e-6, 0.2,
                (0.002, 0.02), True, 0.005, "volume fraction at atmospheric pressure"),),
         PRESSURES + ("joint_deg",), ("valves-closed", "bench-open-loop")),
@@ -110,7 +110,7 @@ CATALOG: tuple[Effect, ...] = (
 
 EFFECT_NAMES = tuple(e.name for e in CATALOG)
 
-# Pairs that explain the same data equally well in a scenario (SPEC 4 note).
+# Pairs that explain the same data equally well in a scenario (docs/model.md, Effect catalogue).
 EQUIVALENT = {
     "bench-open-loop": (("internal_leakage", "pump_leakage"),),
 }
@@ -124,7 +124,7 @@ def get_effect(name: str) -> Effect:
 
 
 def apply_effect(model: Model, effect: Effect | str, values: dict[str, float]) -> Model:
-    """Model with the effect's parameters set (SPEC names -> SI values)."""
+    """Model with the effect's parameters set (catalogue names -> SI values)."""
     e = get_effect(effect) if isinstance(effect, str) else effect
     kw = {}
     for name, v in values.items():
@@ -133,7 +133,7 @@ def apply_effect(model: Model, effect: Effect | str, values: dict[str, float]) -
 
 
 def effect_values(model: Model, effect: Effect | str) -> dict[str, float]:
-    """The effect's parameter values in a model (SPEC names, SI)."""
+    """The effect's parameter values in a model (catalogue names, SI)."""
     e = get_effect(effect) if isinstance(effect, str) else effect
     out = {}
     for p in e.params:

@@ -16,7 +16,8 @@ LAYERS = {
              "synth"},
     "control": {"controllers", "actuation", "hydraulic_hip", "experiments", "walk", "attach",
                 "joint_spec", "joint_kernel", "mjcf_joints"},
-    "analysis": {"diagnose", "study"},
+    "analysis": {"diagnose", "study", "calibration", "noise_model", "diagnose_fit",
+                 "diagnose_search", "diagnose_report"},
     "presentation": {"recording", "review", "plots", "live"},
 }
 ORDER = ["base", "control", "analysis", "presentation", "cli"]
