@@ -1,6 +1,7 @@
-"""Every snippet of README.md runs: the Python blocks (each in a fresh
-namespace), the shell blocks (bash, with this environment's `hydrobiped` on
-PATH), and the example CSV + JSON sidecar of "Data format" is read back."""
+"""Every snippet of the Python API page (docs/api.md, linked from the README)
+runs: the Python blocks (each in a fresh namespace), the shell blocks (bash,
+with this environment's `hydrobiped` on PATH), and the example CSV + JSON
+sidecar of "Data format" is read back."""
 
 import json
 import os
@@ -14,7 +15,7 @@ import pytest
 
 import hydrobiped
 
-README = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
+README = (Path(__file__).resolve().parent.parent / "docs" / "api.md").read_text(encoding="utf-8")
 
 
 def _blocks(lang: str) -> list[str]:

@@ -274,7 +274,7 @@ seed = 0
 
 def test_readme_example_study_parses(tmp_path):
     from pathlib import Path
-    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    text = (Path(__file__).resolve().parents[1] / "docs" / "studies.md").read_text()
     block = text.split("**Study file.**", 1)[1].split("```toml", 1)[1].split("```", 1)[0]
     st = _study(tmp_path, block, "example.toml")
     assert len(expand(st)) == 20 * 3 * 12 * 3 * 2 * 2   # draws x grid x seeds x cases x ctrls
