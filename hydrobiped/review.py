@@ -111,19 +111,9 @@ def _loads(texts: dict, ent: str, path: Path, default=None):
         raise RecordingError(f"{path}: {ent} is not valid JSON (corrupt recording)") from None
 
 
-def read_recording(path, *, allow_incomplete: bool = False) -> RunLog:
-    """Rebuild the :class:`RunLog` of a recording (SI units, ``robot=None``).
-
-    ``meta`` holds the run's metadata plus ``recording_status`` ("complete"
-    or "interrupted at t = ... s (...)") and ``recording_format``.
-    Raises :class:`RecordingError` (a :class:`UserError`) for files that are
-    missing, not hydrobiped recordings, truncated or corrupt, and for
-    recordings whose writer never closed them (a ``NAME.partial`` left by a
-    killed run) unless ``allow_incomplete``: then whatever whole chunks the
-    file holds are read (status "incomplete").
-    """
-    p = Path(path)
-    texts, series = read_chunks(p)
+def _check_format(p: Path, texts: dict, allow_incomplete: bool) -> tuple[str, str]:
+    """(format, status) of a recording; a RecordingError if it is not ours,
+    another format, or never closed (unless ``allow_incomplete``)."""
     fmt = texts.get(R.E_META_FORMAT)
     if fmt is None:
         raise RecordingError(f"{p}: Rerun recording, but not a hydrobiped run recording "
@@ -137,35 +127,36 @@ def read_recording(path, *, allow_incomplete: bool = False) -> RunLog:
                                  "killed, cut short or still running; review --partial "
                                  "reads what it holds)")
         status = "incomplete (writer never closed it)"
-    run = _loads(texts, R.E_META_RUN, p)
-    if not isinstance(run, dict):
-        raise RecordingError(f"{p}: {R.E_META_RUN} missing (corrupt recording)")
-    meta = _loads(texts, R.E_META_INFO, p, {}) or {}
-    summary = _loads(texts, R.E_META_SUMMARY, p, {}) or {}
-    kind = run.get("kind", "?")
-    win = run.get("window_s") or [-math.inf, math.inf]
-    window = (float(win[0]), float(win[1]))
+    return fmt, status
 
+
+def _signal_columns(p: Path, series, run: dict, status: str) -> dict:
+    """{entity: (times, values)} of the time and every joint signal, cut to
+    the samples every signal has when an interrupt stopped a flush."""
     cols = {R.E_TIME: _column(series, R.E_TIME, p)}
     for name, ent in (run.get("joints") or {}).items():
         for sig in R.SIGNALS:
             cols[f"{ent}/{sig.path}"] = _column(series, f"{ent}/{sig.path}", p)
     present = {e: c for e, c in cols.items() if c[0] is not None}
-    if present:
-        ref = next(iter(present.values()))[0]
-        if not all(len(c[0]) == len(ref) and np.array_equal(c[0], ref)
-                   for c in present.values()):
-            if not status.startswith(("interrupted", "incomplete")):
-                raise RecordingError(f"{p}: signals have different sample times "
-                                     "(corrupt recording)")
-            # an interrupt in the middle of a flush: keep the samples every signal has
-            common = ref
-            for c in present.values():
-                common = np.intersect1d(common, c[0])
-            for e, (ts, v) in present.items():
-                keep = np.isin(ts, common)
-                cols[e] = (ts[keep], v[keep])
-    tns, tv = cols[R.E_TIME]
+    if not present:
+        return cols
+    ref = next(iter(present.values()))[0]
+    if all(len(c[0]) == len(ref) and np.array_equal(c[0], ref) for c in present.values()):
+        return cols
+    if not status.startswith(("interrupted", "incomplete")):
+        raise RecordingError(f"{p}: signals have different sample times (corrupt recording)")
+    common = ref
+    for c in present.values():
+        common = np.intersect1d(common, c[0])
+    for e, (ts, v) in present.items():
+        keep = np.isin(ts, common)
+        cols[e] = (ts[keep], v[keep])
+    return cols
+
+
+def _joint_logs(p: Path, run: dict, cols: dict):
+    """({joint: JointLog}, sample times in ns or None) from the columns."""
+    tns, _ = cols[R.E_TIME]
     joints: dict[str, JointLog] = {}
     n = None if tns is None else len(tns)
     for name, ent in (run.get("joints") or {}).items():
@@ -184,17 +175,43 @@ def read_recording(path, *, allow_incomplete: bool = False) -> RunLog:
         mode = arrays.pop("mode")
         arrays.pop("error", None)
         joints[name] = JointLog(mode=np.rint(np.nan_to_num(mode)).astype(np.int8), **arrays)
+    return joints, tns
+
+
+def read_recording(path, *, allow_incomplete: bool = False) -> RunLog:
+    """Rebuild the :class:`RunLog` of a recording (SI units, ``robot=None``).
+
+    ``meta`` holds the run's metadata plus ``recording_status`` ("complete"
+    or "interrupted at t = ... s (...)") and ``recording_format``.
+    Raises :class:`RecordingError` (a :class:`UserError`) for files that are
+    missing, not hydrobiped recordings, truncated or corrupt, and for
+    recordings whose writer never closed them (a ``NAME.partial`` left by a
+    killed run) unless ``allow_incomplete``: then whatever whole chunks the
+    file holds are read (status "incomplete").
+    """
+    p = Path(path)
+    texts, series = read_chunks(p)
+    fmt, status = _check_format(p, texts, allow_incomplete)
+    run = _loads(texts, R.E_META_RUN, p)
+    if not isinstance(run, dict):
+        raise RecordingError(f"{p}: {R.E_META_RUN} missing (corrupt recording)")
+    meta = dict(_loads(texts, R.E_META_INFO, p, {}) or {})
+    summary = _loads(texts, R.E_META_SUMMARY, p, {}) or {}
+    win = run.get("window_s") or [-math.inf, math.inf]
+    cols = _signal_columns(p, series, run, status)
+    joints, tns = _joint_logs(p, run, cols)
+    tv = cols[R.E_TIME][1]
     if tv is not None:
         t = tv[:, 0].astype(np.float64)
     elif tns is not None:
         t = tns.astype(np.float64) / 1e9
     else:
         t = np.zeros(0)
-    meta = dict(meta)
     meta["recording_status"] = status
     meta["recording_format"] = fmt
-    return RunLog(kind=kind, t=t, joints=joints, window=window, meta=meta,
-                  summary=summary, robot=None)
+    return RunLog(kind=run.get("kind", "?"), t=t, joints=joints,
+                  window=(float(win[0]), float(win[1])), meta=meta, summary=summary,
+                  robot=None)
 
 
 def summarize_recording(path, *, allow_incomplete: bool = False) -> dict:
