@@ -89,6 +89,28 @@ def walk_summary(res, controller: str, hips: str) -> dict:
     return out
 
 
+def walk_actuation(res, hips_obj, model) -> dict:
+    """``{"left": {...}, "right": {...}}``: what each hydraulic hip asked of its
+    drive and PFCV over the walk's scoring window (the five figures of
+    :data:`hydrobiped.actuation.ACTUATION_KEYS`); NaN for hips without a
+    hydraulic log (``--hips servo``)."""
+    from .actuation import ACTUATION_KEYS, actuation_stats
+    from .runlog import JointLog
+    logs = hips_obj.joint_logs() if hasattr(hips_obj, "joint_logs") else {}
+    n = res.time.size
+    window = (_score_start(res), float(res.time[-1]) if n else 0.0)
+    out = {}
+    for side in ("left", "right"):
+        j = logs.get(side)
+        if j is None or n < 2:
+            out[side] = {k: math.nan for k in ACTUATION_KEYS}
+            continue
+        out[side] = {k: float(v) for k, v in actuation_stats(
+            res.time, _fit(j, n, JointLog), window, model.pfcv.stroke,
+            model.pump.speed_limit).items()}
+    return out
+
+
 def _fit(j, n: int, cls):
     """A JointLog of exactly n samples (an interrupted step may leave one hip
     a sample ahead of the walk's own record)."""
@@ -197,6 +219,7 @@ def run(args) -> int:
     interrupted = bool(getattr(res, "interrupted", False))
     summary = walk_summary(res, args.controller, args.hips)
     summary["interrupted"] = interrupted
+    summary["actuation"] = walk_actuation(res, hips, model)
     rec_info = None
     if rec_path is not None:
         from . import __version__
@@ -259,6 +282,14 @@ def _print_table(s: dict) -> None:
     if "recording" in s:
         rows.append(("recording", f"{s['recording']['path']} "
                                   f"({s['recording']['bytes'] / 1e6:.1f} MB)"))
+    for side, a in s.get("actuation", {}).items():
+        if math.isfinite(a["max_cmd_slew_rpm_per_s"]):
+            rows.append((f"actuation {side}",
+                         f"{a['pump_reversals_per_demand_reversal']:.2f} pump reversals, "
+                         f"{a['pfcv_switches_per_demand_reversal']:.2f} PFCV switches per "
+                         f"demand reversal; pressure mode {a['pressure_mode_fraction']:.3f}, "
+                         f"at the speed limit {a['speed_limit_fraction']:.3f}; "
+                         f"max slew {a['max_cmd_slew_rpm_per_s']:.0f} rpm/s"))
     w = max(len(a) for a, _ in rows)
     for a, b in rows:
         print(f"{a:<{w}}  {b}")

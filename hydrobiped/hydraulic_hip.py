@@ -132,6 +132,10 @@ class HydraulicHips:
     """
 
     SIDES = ("left", "right")
+    # the walk's balance controller with these hips (hydrobiped.walk.BalanceGains
+    # fields): the ankles' pitch PD on the stance leg's attitude, not through
+    # the compliant hip (docs/control.md, "The robot's hips")
+    balance_overrides = (("ankle_leg_att", 1.0),)
 
     def __init__(self, controller: str = "proposed", model: Model | None = None,
                  controller_model: Model | None = None, seed: int = 0,

@@ -35,6 +35,10 @@ Balance feedback (all gains below in ``BalanceGains``), every step:
   offset), the measured ZMP low-passed (``zmp_tau``) and only while a flat
   foot carries > 100 N (``zmp_ki``, off by default: it destabilised);
 * body attitude: pelvis roll / pitch error and rate, PD -> stance ankles;
+  with ``ankle_leg_att`` the pitch PD acts on each stance leg's attitude
+  (the pelvis pitch less that hip's deflection from its demand): the
+  hydraulic hips are compliant (oil column, force damping) and an ankle
+  loop on the pelvis attitude closes through them and rings (1.2 Hz);
 * double support: the same offsets on both planned ground feet (the load
   split is left to the position servos);
 * swing foot: the body attitude error is cancelled in the swing ankle so the
@@ -51,6 +55,7 @@ more than 35 deg from vertical (checked every 10 ms); the run stops there.
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from typing import Callable, Protocol
@@ -148,8 +153,20 @@ class BalanceGains:
     swing_att: float = 1.0
     hip_roll_share: float = 0.0  # fraction of the roll correction on the hip roll
     fade_in: float = 0.5     # s
+    # 1: the ankles' pitch attitude PD acts on each stance *leg's* attitude,
+    # the pelvis pitch error minus that leg's hip-pitch deflection
+    # (theta_hip - theta_hip_demand), so that the ankle loop does not close
+    # through the compliance of a hydraulic hip; 0: the pelvis attitude
+    ankle_leg_att: float = 0.0
     foot_relative: bool = True   # CoM error relative to the supporting feet
     drift_tau: float = 0.05      # s, low-pass of the support-foot drift
+
+
+def balance_gains_for(hip) -> BalanceGains:
+    """The default balance gains for a hip actuator: :class:`BalanceGains`
+    with the actuator's ``balance_overrides`` (a dict of field values, if it
+    has one; the hydraulic hips set ``ankle_leg_att = 1``)."""
+    return dataclasses.replace(BalanceGains(), **dict(getattr(hip, "balance_overrides", {})))
 
 
 CONTACT_PERIOD = 0.02   # s, contact / support polygon sampling of WalkResult
@@ -298,7 +315,7 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
     wall0 = time.perf_counter()
     cpu0 = time.process_time()
     hip = hip_actuator if hip_actuator is not None else ServoHipActuator()
-    gains = gains if gains is not None else BalanceGains()
+    gains = gains if gains is not None else balance_gains_for(hip)
     if params is None:
         params = gt.GaitParams(steps=steps, step_length=step_length, step_time=step_time)
     robot = rb.load_robot()
@@ -404,6 +421,7 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
     a_z = DT / max(gains.zmp_tau, DT)
     ki, leak, imax = gains.zmp_ki, DT / gains.zmp_leak, gains.int_max
     hrs = gains.hip_roll_share
+    leg_att = gains.ankle_leg_att
     zf = np.zeros(2)          # filtered measured ZMP offset from the reference
     zf_ok = False
     ix = iy = 0.0             # integral ankle terms (pitch, roll) [rad]
@@ -460,7 +478,13 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
                 iy -= leak * iy
             # -- ankle commands (dorsiflexion positive; ZMP forward needs
             #    plantar flexion, ZMP left needs negative ankle roll)
-            u_pitch = -(g_att_p * e_pitch + g_att_d * wy) * w - a_ff * pdx - ix
+            if leg_att:     # per leg: pelvis attitude less the hip's deflection
+                hq, hv = qpos[hip_q], qvel[hip_v]
+                ep = e_pitch - leg_att * (hq - hip_dem[k])
+                ev = wy - leg_att * (hv - hip_dem_v[k])
+            else:
+                ep, ev = e_pitch, wy
+            u_pitch = -(g_att_p * ep + g_att_d * ev) * w - a_ff * pdx - ix
             u_roll = (g_att_p * e_roll + g_att_d * wx) * w - a_ff * pdy - iy
             c = ctrl_ff[k].copy()
             fw = fb_w[k]

@@ -26,14 +26,21 @@ def hyd_walk():
     return hips, res
 
 
-def test_robot_params_file_and_bench_defaults_off():
+def test_robot_params_file_is_the_bench_structure():
+    """The robot's hips: the bench's control structure (no torque servo, the
+    slew-limited drive, the paper's mode selection), not the legacy design."""
     assert robot_controller_path().exists()
     p = load_robot_controller_params()
-    assert p.feedback.load_model == 0.0
-    assert p.feedback.servo_kp > 0.0 and p.feedback.compression_ff > 0.0
+    assert p.feedback.servo_kp == p.feedback.servo_kd == 0.0
+    assert p.feedback.load_model == 0.0 and p.feedback.rate_gain == 0.0
+    assert p.drive.max_slew == 50000.0
+    assert p.pressure_mode.side_from_demand == 1.0
+    assert p.pressure_mode.valve_opening > 0.0 and p.pressure_mode.switch_dp > 0.0
     b = load_controller_params()          # the bench file: robot additions off
     assert b.feedback.servo_kp == b.feedback.servo_kd == b.feedback.compression_ff == 0.0
     assert b.feedback.torque_feedforward == 0.0 and b.drive.max_slew == 50000.0
+    # the robot shares the bench's outer-loop gains, valve law and drive
+    assert p.feedback == b.feedback and p.valves == b.valves and p.drive == b.drive
 
 
 def test_torque_identity_on_logged_state(hyd_walk):
@@ -70,36 +77,122 @@ def test_two_runs_identical(ctl):
 
 
 def test_short_hydraulic_walk_tracking(hyd_walk):
-    """Measured (proposed, 4 steps, seed 0, models/controller_robot.toml tuned
-    on 20-step walks: servo_kp 4000, servo_kd 80, force_gain 2 mm/s/N,
-    rate_lowpass 0): no fall, hip max error 0.85 / 0.90 deg (L/R), RMS
-    0.15 / 0.15 deg; the paper's walking target is 1.6 deg.  Thresholds:
-    1.05 deg (max; set at 0.97 deg measured before the planner speed-up), 0.2 deg (RMS)."""
+    """Measured (proposed, 4 steps, seed 0, models/controller_robot.toml: the
+    bench's structure and gains, 50,000 rpm/s drive, leg-attitude ankles): no
+    fall, hip max error 7.80 / 9.12 deg (L/R), RMS 2.98 / 2.21 deg, stance
+    knee 9.1 deg.  Thresholds: 10.5 deg (max), 3.5 deg (RMS).  The paper's
+    1.6 deg is missed (test_short_walk_meets_paper_hip_error, strict xfail)."""
     _, r = hyd_walk
     assert not r.fell
     assert r.steps_completed == STEPS
     for s in ("left", "right"):
-        assert r.hip_pitch_max_err_deg[s] < 1.05
-        assert r.hip_pitch_rms_err_deg[s] < 0.2
-    assert r.knee_stance_max_flexion_deg < 10.0       # stretched knee (measured 8.6)
+        assert r.hip_pitch_max_err_deg[s] < 10.5
+        assert r.hip_pitch_rms_err_deg[s] < 3.5
+    assert r.knee_stance_max_flexion_deg < 10.0       # stretched knee
+
+
+@pytest.mark.xfail(reason="realistic hips track to 7.8 / 9.1 deg on this walk (legacy torque "
+                          "servo: 0.85 / 0.90); the paper's walking figure is 1.6 deg",
+                   strict=True)
+def test_short_walk_meets_paper_hip_error(hyd_walk):
+    _, r = hyd_walk
+    assert max(r.hip_pitch_max_err_deg.values()) <= 1.6
+
+
+def _actuation(hips, r):
+    from hydrobiped.cmd_walk import walk_actuation
+    return walk_actuation(r, hips, hips.model)
+
+
+def test_short_walk_actuation_a_real_drive_can_do(hyd_walk):
+    """What the hips asked of the drive over the scoring window (measured on
+    the 4-step walk: pump reversals 1.6 / 1.0 per demand reversal, at the
+    speed limit 0 %, largest slew 50,000 rpm/s: the drive's limit)."""
+    from hydrobiped.actuation import ACTUATION_KEYS
+    hips, r = hyd_walk
+    act = _actuation(hips, r)
+    assert set(act) == {"left", "right"}
+    for a in act.values():
+        assert tuple(a) == ACTUATION_KEYS
+        assert a["pump_reversals_per_demand_reversal"] <= 2.0
+        assert a["speed_limit_fraction"] <= 0.01
+        assert a["max_cmd_slew_rpm_per_s"] <= 50000.0 * (1 + 1e-9)
+        assert 0.0 < a["pressure_mode_fraction"] < 0.6
+
+
+@pytest.mark.xfail(reason="proposed: 1.10 PFCV switches per demand reversal on the left hip "
+                          "of the 4-step walk (20 steps: 1.02-1.03); target <= 1", strict=True)
+def test_short_walk_pfcv_switches_per_reversal(hyd_walk):
+    hips, r = hyd_walk
+    for a in _actuation(hips, r).values():
+        assert a["pfcv_switches_per_demand_reversal"] <= 1.0
+
+
+def test_walk_json_has_actuation(tmp_path, monkeypatch, capsys):
+    """`walk --json` keeps its keys and adds actuation.left / actuation.right."""
+    import json
+    from hydrobiped.actuation import ACTUATION_KEYS
+    from hydrobiped.cli import main
+    monkeypatch.chdir(tmp_path)
+    assert main(["walk", "--steps", "1", "--json", "--quiet", "--no-record"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for k in ("fell", "steps_completed", "hip_pitch_max_err_deg", "controller"):
+        assert k in out
+    assert set(out["actuation"]) == {"left", "right"}
+    for side in ("left", "right"):
+        assert tuple(out["actuation"][side]) == ACTUATION_KEYS
+        assert out["actuation"][side]["max_cmd_slew_rpm_per_s"] <= 50000.0 * (1 + 1e-9)
+
+
+class _StopAt(HydraulicHips):
+    """Hips that stop the walk (KeyboardInterrupt) at ``t_stop``."""
+    t_stop = 2.5
+
+    def torque(self, side, t, *a, **k):
+        if t >= self.t_stop:
+            raise KeyboardInterrupt
+        return super().torque(side, t, *a, **k)
+
+
+@pytest.mark.parametrize("leg_att", [0.0, 1.0])
+def test_standing_needs_leg_attitude_ankles(leg_att):
+    """Standing 2.5 s on the realistic hips.  The ankles' pitch PD on the
+    pelvis attitude closes through the compliant hips and rings up (measured:
+    falls at 2.21 s, hip error 19 deg); on each stance leg's attitude
+    (ankle_leg_att = 1, the hydraulic hips' default) the hips hold the
+    standing pose to 0.39 / 0.43 deg."""
+    import dataclasses
+    from hydrobiped import gait
+    gains = dataclasses.replace(walk.balance_gains_for(HydraulicHips), ankle_leg_att=leg_att)
+    r = walk.run_walk(steps=1, hip_actuator=_StopAt("proposed"), gains=gains,
+                      params=gait.GaitParams(steps=1, start_time=3.0))
+    err = np.degrees(np.abs(r.hip_demand - r.hip_actual)).max()
+    if leg_att:
+        assert not r.fell and r.time[-1] == pytest.approx(2.5, abs=2e-3)
+        assert err < 0.6
+    else:
+        assert r.fell or err > 5.0
 
 
 @pytest.mark.slow
 def test_20_step_hydraulic_walk_proposed():
     """Proposed controller, 20 steps, seed 0, models/controller_robot.toml:
-    measured no fall, hip max error 0.86 / 0.90 deg (L/R), RMS 0.18 / 0.19 deg:
-    the paper's 1.6 deg walking target is met (also on seeds 1, 2: worst
-    1.13 deg).  Falls are chaotic in the gains and the seed, so this
-    checks one deterministic walk; thresholds: measured + ~0.1 deg."""
+    measured no fall, hip max error 8.02 / 9.12 deg (L/R), RMS 2.83 / 2.96
+    deg, stance knee 9.2 deg (seeds 1, 2 also walk: worst max error 12.9
+    deg).  Falls are chaotic in the gains and the seed, so this checks one
+    deterministic walk; thresholds: measured + ~10 %."""
     hips = HydraulicHips("proposed", seed=0, n_steps=20 * 960 + 4000)
     r = walk.run_walk(steps=20, hip_actuator=hips, seed=0)
     assert not r.fell, f"fell at {r.fall_time_s} s"
     assert r.steps_completed == 20
     for s in ("left", "right"):
-        assert r.hip_pitch_max_err_deg[s] < 1.05
-        assert r.hip_pitch_rms_err_deg[s] < 0.25
+        assert r.hip_pitch_max_err_deg[s] < 10.0
+        assert r.hip_pitch_rms_err_deg[s] < 3.3
     assert r.knee_stance_max_flexion_deg < 10.0
     assert r.distance_m > 4.5
+    for a in _actuation(hips, r).values():
+        assert a["pump_reversals_per_demand_reversal"] <= 2.0
+        assert a["speed_limit_fraction"] <= 0.01
 
 
 # -- the compiled controller kernel against the former pure-Python controllers -----

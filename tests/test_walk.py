@@ -63,10 +63,10 @@ def test_contacts_support_polygon_and_score_window(short_walk):
 
 def test_keyboard_interrupt_returns_partial_result():
     class Interrupting(walk.ServoHipActuator):
-        def torque(self, side, t, theta, omega, theta_demand, omega_demand, dt):
+        def torque(self, side, t, *a, **k):
             if t >= 1.5:
                 raise KeyboardInterrupt
-            return super().torque(side, t, theta, omega, theta_demand, omega_demand, dt)
+            return super().torque(side, t, *a, **k)
 
     r = walk.run_walk(steps=2, hip_actuator=Interrupting())
     assert r.interrupted and not r.fell
@@ -84,9 +84,9 @@ def test_pluggable_hip_actuator_is_called_and_run_is_pure():
         def reset(self):
             calls.clear()
 
-        def torque(self, side, t, theta, omega, theta_demand, omega_demand, dt):
+        def torque(self, side, t, *a, **k):
             calls.append(side)
-            return super().torque(side, t, theta, omega, theta_demand, omega_demand, dt)
+            return super().torque(side, t, *a, **k)
 
     a = walk.run_walk(steps=1, hip_actuator=Recording())
     n = len(a.time)
@@ -94,6 +94,17 @@ def test_pluggable_hip_actuator_is_called_and_run_is_pure():
     b = walk.run_walk(steps=1, hip_actuator=Recording())
     np.testing.assert_array_equal(a.qpos, b.qpos)
     assert mujoco.get_mjcb_control() is None
+
+
+def test_balance_gains_follow_the_hip_actuator():
+    """Servo hips keep the pelvis-attitude ankle PD; the hydraulic hips ask
+    for the leg-attitude one (docs/control.md, "The robot's hips")."""
+    from hydrobiped.hydraulic_hip import HydraulicHips
+    assert walk.balance_gains_for(walk.ServoHipActuator()) == walk.BalanceGains()
+    assert walk.BalanceGains().ankle_leg_att == 0.0
+    g = walk.balance_gains_for(HydraulicHips)
+    assert g.ankle_leg_att == 1.0
+    assert g == walk.BalanceGains(ankle_leg_att=1.0)
 
 
 @pytest.mark.slow
