@@ -73,6 +73,8 @@ def main(argv=None) -> int:
     title = f"walk, {a.steps} steps, seed {a.seed}: {a.side} hip pitch"
     if notes:
         title += " (" + "; ".join(notes) + ")"
+    # the longest walk first: the figure draws the demand of the first run
+    runs = dict(sorted(runs.items(), key=lambda kv: -kv[1].t.size))
     out = Path(a.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     plot_joint_runs(runs, out, title, joint=f"{a.side}_hip_pitch", max_err=err)
