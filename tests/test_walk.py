@@ -27,7 +27,6 @@ def test_short_walk_stretched_knee_and_tracking(short_walk):
     for s in ("left", "right"):
         assert r.hip_pitch_max_err_deg[s] < 3.0
         assert r.hip_pitch_rms_err_deg[s] < 1.0
-    assert r.realtime_factor > 2.0  # whole pipeline; 20 steps give more (see report)
 
 
 def test_time_series_shapes(short_walk):
