@@ -31,7 +31,7 @@ from .sensors import SensorModel
 __all__ = ["HydraulicJoint", "ResolvedJoint", "AttachError", "resolve", "resolve_model_file",
            "DEFAULT_CONTROLLER_FILE"]
 
-DEFAULT_CONTROLLER_FILE = "controller_robot"
+DEFAULT_CONTROLLER_FILE = "controller_attach"
 
 
 class AttachError(UserError, ValueError):
@@ -46,8 +46,9 @@ class HydraulicJoint:
       ``"robot_hip"``), a path to a model TOML file, or a :class:`Model`;
     * ``controller``: ``"baseline"``, ``"proposed"`` or ``"improved"``;
       ``gains``: its parameter file (bundled name or path) or a
-      ``ControllerParams`` (default: ``controller_robot``, the gains for a
-      joint that MuJoCo owns); ``overrides``: dotted SI values on top, e.g.
+      ``ControllerParams`` (default: ``controller_attach``, a stiff
+      torque-reference loop with an unlimited pump slew: see that file's
+      header; ``controller_robot`` is the realistic structure); ``overrides``: dotted SI values on top, e.g.
       ``{"feedback.servo_kp": 2000.0}``; ``controller_model``: the
       controller's own circuit model (default: the plant's);
     * ``linkage``: ``None`` for the circuit file's four-bar, or a

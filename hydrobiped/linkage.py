@@ -160,20 +160,15 @@ def theta_of_x(g, x, lo, hi):
     return th
 
 
-@dataclass(frozen=True)
-class FourBar:
-    """Python face of the linkage kernels (SI units)."""
-    params: Linkage
-    label = "four-bar"
-
-    @property
-    def g(self) -> np.ndarray:
-        return geometry_array(self.params)
+class _Linkage:
+    """Shared Python face of every linkage: x(theta), dx/dtheta, torque, on
+    the compiled ``kinematics`` of its packed geometry ``g``."""
 
     def _kin(self, theta: float):
         out = kinematics(self.g, float(theta))
         if not out[6]:
-            raise LinkageError(f"four-bar cannot close at theta = {math.degrees(theta):.2f} deg")
+            raise LinkageError(f"{self.label} cannot close at theta = "
+                               f"{math.degrees(theta):.2f} deg")
         return out
 
     def x(self, theta: float) -> float:
@@ -181,12 +176,23 @@ class FourBar:
         return self._kin(theta)[0]
 
     def dx_dtheta(self, theta: float) -> float:
-        """Lever arm dx/dtheta (m/rad); negative: extending lowers theta."""
+        """Lever arm dx/dtheta (m/rad)."""
         return self._kin(theta)[1]
 
     def torque(self, theta: float, force: float) -> float:
         """Joint torque (N m) of a cylinder force (N, positive extending)."""
         return force * self._kin(theta)[1]
+
+
+@dataclass(frozen=True)
+class FourBar(_Linkage):
+    """Python face of the linkage kernels (SI units)."""
+    params: Linkage
+    label = "four-bar"
+
+    @property
+    def g(self) -> np.ndarray:
+        return geometry_array(self.params)
 
     def theta(self, x: float) -> float:
         """Joint angle (rad) at piston position x (m), on the working branch."""
@@ -221,27 +227,8 @@ class FourBar:
         return math.acos(min(1.0, cosang))
 
 
-class _Simple:
-    """Shared Python face of the lever arm and the slider-crank."""
-
-    def _kin(self, theta: float):
-        out = kinematics(self.g, float(theta))
-        if not out[6]:
-            raise LinkageError(f"{self.label} cannot close at theta = "
-                               f"{math.degrees(theta):.2f} deg")
-        return out
-
-    def x(self, theta: float) -> float:
-        """Piston position x (m) at joint angle theta (rad)."""
-        return self._kin(theta)[0]
-
-    def dx_dtheta(self, theta: float) -> float:
-        """Lever arm dx/dtheta (m/rad)."""
-        return self._kin(theta)[1]
-
-    def torque(self, theta: float, force: float) -> float:
-        """Joint torque (N m) of a cylinder force (N, positive extending)."""
-        return force * self._kin(theta)[1]
+class _Simple(_Linkage):
+    """The lever arm and the slider-crank: a working range of their own."""
 
     @property
     def working_range(self) -> tuple[float, float]:

@@ -132,7 +132,8 @@ def test_kernel_equals_python_reference_path_with_noise():
     c = Circuit(model, mode=MECH_PRESCRIBED)
     c.reset()
     sens = SensorModel(model, seed=7)
-    ctl = make_controller("proposed", model, load_controller_params(models_dir() / "controller_robot.toml"))
+    ctl = make_controller("proposed", model, load_controller_params(
+        models_dir() / "controller_attach.toml"))      # attach's default gains
     ctl.reset(0.0)
     taus = []
     for t, q, w in states:
