@@ -54,7 +54,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -65,7 +64,7 @@ from .circuit import (pack, pfcv_area, K_AC, K_AR, K_CDAV, K_DISP, K_NLIM, K_RHO
                       K_BULK, K_VC0, K_VR0, K_STROKE, K_PCD, K_DPCR)
 from .laws import orifice_flow
 from .linkage import geometry_array, kinematics
-from .params import UNIT, Model, ModelFileError, models_dir, q, section_from
+from .params import UNIT, Model, ModelFileError, models_dir, q, read_toml, section_from
 from .runlog import MODE_FLOW, MODE_PRESSURE
 from .poppet import PoppetPredictor, port_flows, predict
 
@@ -211,12 +210,7 @@ def load_controller_params(path: str | Path | None = None) -> ControllerParams:
     """Read ``models/controller.toml`` (or ``path``); missing keys keep defaults."""
     p = Path(path) if path is not None else default_controller_path()
     where = str(p)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ModelFileError(f"{where}: cannot read controller file ({exc.strerror})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ModelFileError(f"{where}: not valid TOML ({exc})") from None
+    data, _ = read_toml(p, "controller file")
     out = ControllerParams()
     for sec, table in data.items():
         if sec == "name":

@@ -393,6 +393,21 @@ def _check_consistency(where: str, m: Model) -> None:
         raise ModelFileError(f"{where}: [linkage] theta_min_deg must be below theta_max_deg")
 
 
+def read_toml(p: Path, what: str, error=None) -> tuple[dict, str]:
+    """(parsed TOML, text) of the file ``p``; a one-line ``error`` (default
+    :class:`ModelFileError`) naming the file when it cannot be read or parsed.
+    ``what`` names the kind of file in the message ("model file", ...)."""
+    error = error or ModelFileError
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise error(f"{p}: cannot read {what} ({exc.strerror})") from None
+    try:
+        return tomllib.loads(text), text
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{p}: not valid TOML ({exc})") from None
+
+
 def load_model(path: str | Path | None = None) -> Model:
     """Load a model file (default: ``models/reference_bench.toml``).
 
@@ -402,14 +417,7 @@ def load_model(path: str | Path | None = None) -> Model:
     """
     p = Path(path) if path is not None else default_model_path()
     where = str(p)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ModelFileError(f"{where}: cannot read model file ({exc.strerror})") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ModelFileError(f"{where}: not valid TOML ({exc})") from None
+    data, text = read_toml(p, "model file")
     base = None
     if "base" in data:
         if not isinstance(data["base"], str):

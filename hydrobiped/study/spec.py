@@ -27,7 +27,6 @@ naming the file and the key.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -113,14 +112,9 @@ def studies_dir() -> Path:
 
 
 def load_study(path) -> Study:
+    from ..params import read_toml
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise UserError(f"{p}: cannot read study file ({exc.strerror})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise UserError(f"{p}: not valid TOML ({exc})") from None
-    return study_from_dict(data, str(p))
+    return study_from_dict(read_toml(p, "study file", UserError)[0], str(p))
 
 
 def _known(where: str, table: dict, keys) -> None:
