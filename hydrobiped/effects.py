@@ -30,6 +30,7 @@ from dataclasses import dataclass
 from .params import Model
 
 __all__ = ["Param", "Effect", "CATALOG", "EFFECT_NAMES", "SCENARIOS", "get_effect",
+           "draw_plausible",
            "apply_effect", "effect_values", "observable_effects", "EQUIVALENT",
            "parse_effect_spec"]
 
@@ -121,6 +122,19 @@ def get_effect(name: str) -> Effect:
         if e.name == name:
             return e
     raise KeyError(name)
+
+
+def draw_plausible(effect: Effect | str, rng) -> dict[str, float]:
+    """Random parameter values of an effect inside its plausible ranges
+    (log-uniform for log-scaled parameters), from a numpy Generator: the
+    magnitudes of synthetic test data."""
+    e = get_effect(effect) if isinstance(effect, str) else effect
+    vals = {}
+    for p in e.params:
+        lo, hi = p.plausible
+        vals[p.name] = (float(math.exp(rng.uniform(math.log(lo), math.log(hi)))) if p.log
+                        else float(rng.uniform(lo, hi)))
+    return vals
 
 
 def apply_effect(model: Model, effect: Effect | str, values: dict[str, float]) -> Model:

@@ -31,7 +31,7 @@ import pytest
 from hydrobiped.cli import main
 from hydrobiped.dataset import Dataset, write_dataset
 from hydrobiped.diagnose import diagnose
-from hydrobiped.effects import EQUIVALENT, get_effect
+from hydrobiped.effects import draw_plausible, EQUIVALENT, get_effect
 from hydrobiped.params import load_model
 from hydrobiped.replay import replay
 from hydrobiped.synth import make_dataset
@@ -47,21 +47,12 @@ CASES = [("valves-closed", "none"), ("valves-closed", "motor_lag"),
 _cache: dict = {}
 
 
-def draw(effect: str, rng) -> dict:
-    vals = {}
-    for p in get_effect(effect).params:
-        lo, hi = p.plausible
-        vals[p.name] = (float(math.exp(rng.uniform(math.log(lo), math.log(hi)))) if p.log
-                        else float(rng.uniform(lo, hi)))
-    return vals
-
-
 def case(scenario: str, effect: str, drop=()):
     key = (scenario, effect, tuple(drop))
     if key in _cache:
         return _cache[key]
     rng = np.random.default_rng(zlib.crc32(f"{scenario}/{effect}".encode()))
-    vals = draw(effect, rng) if effect != "none" else {}
+    vals = draw_plausible(effect, rng) if effect != "none" else {}
     ks = 1.05 if rng.random() < 0.5 else 0.95
     m = load_model()
     effs = {effect: vals} if vals else {}

@@ -28,7 +28,6 @@ better than the calibrated ``none``.
 
 from __future__ import annotations
 
-import math
 import zlib
 from pathlib import Path
 
@@ -38,7 +37,7 @@ import pytest
 from hydrobiped.calibration import NUISANCES, OFFSET_RANGE_MPA
 from hydrobiped.dataset import Dataset
 from hydrobiped.diagnose import diagnose
-from hydrobiped.effects import EQUIVALENT, get_effect
+from hydrobiped.effects import draw_plausible, EQUIVALENT, get_effect
 from hydrobiped.params import load_model
 from hydrobiped.synth import make_dataset
 
@@ -78,19 +77,10 @@ PARAMS = [pytest.param(sc, e, id=i, marks=[pytest.mark.xfail(strict=True, reason
                        if i in MISSES else []) for (sc, e), i in zip(CASES, IDS)]
 
 
-def draw_effect(name: str, rng) -> dict:
-    vals = {}
-    for p in get_effect(name).params:
-        lo, hi = p.plausible
-        vals[p.name] = (float(math.exp(rng.uniform(math.log(lo), math.log(hi)))) if p.log
-                        else float(rng.uniform(lo, hi)))
-    return vals
-
-
 def bench_case(case_id: str, scenario: str, effects):
     """A dataset from the differently configured simulator; the truth."""
     rng = np.random.default_rng(zlib.crc32(case_id.encode()))
-    truth = {e: draw_effect(e, rng) for e in effects}
+    truth = {e: draw_plausible(e, rng) for e in effects}
     rig = {nu.name: float(1.0 + rng.uniform(-nu.rel_range, nu.rel_range)) for nu in NUISANCES}
     offsets = {c: float(rng.uniform(-OFFSET_RANGE_MPA, OFFSET_RANGE_MPA))
                for c in ("p_a_mpa", "p_b_mpa", "p_cap_mpa", "p_rod_mpa")}
