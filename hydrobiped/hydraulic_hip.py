@@ -152,6 +152,12 @@ class HydraulicHips:
         self.g = None
         self.reset()
 
+    @property
+    def uses_torque_feedforward(self) -> bool:
+        """Whether the controllers take the plan's hip torque (the walk then
+        computes it by inverse dynamics of the plan)."""
+        return self.cparams.feedback.torque_feedforward > 0.5
+
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
         self.sides: dict[str, _Side] = {}

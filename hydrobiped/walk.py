@@ -342,10 +342,12 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
     hip_dem, hip_dem_v = qref[:, len(servo_q):], qdref[:, len(servo_q):]
     hip_dem_a = spl(t_sim, 2)[:, len(servo_q):]
     # the hip torque the planned motion needs (inverse dynamics of the plan):
-    # the hydraulic hips' load-aware feed-forward
-    tau_plan = ikm.planned_joint_torques(robot, ikres.q, params.dt, plan.contact,
-                                         [HIP_JOINTS[s] for s in rb.SIDES])
-    hip_tau_ff = np.stack([np.interp(t_sim, plan.t, tau_plan[:, i]) for i in range(2)], 1)
+    # a load-aware feed-forward, computed only for hips that use it
+    hip_tau_ff = np.zeros((n, 2))
+    if getattr(hip, "uses_torque_feedforward", False):
+        tau_plan = ikm.planned_joint_torques(robot, ikres.q, params.dt, plan.contact,
+                                             [HIP_JOINTS[s] for s in rb.SIDES])
+        hip_tau_ff = np.stack([np.interp(t_sim, plan.t, tau_plan[:, i]) for i in range(2)], 1)
 
     # ---- plan signals at 1 kHz for the feedback
     def interp(a):
