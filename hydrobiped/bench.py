@@ -14,13 +14,13 @@ import numpy as np
 from numba import njit
 
 from .circuit import (MECH_BENCH, MECH_PRESCRIBED, NACC, NZ, Z_N, Z_OM, Z_PA, Z_PB,
-                      Z_PC, Z_PR, Z_TH, Z_Y, advance, pack)
+                      Z_PC, Z_PR, Z_TH, Z_Y, advance, cylinder_force, pack)
 from .linkage import geometry_array, kinematics
 from .params import Model
 
 __all__ = [
     "static_state", "simulate", "Trace", "valves_closed_inputs",
-    "poppet_switches", "settle",
+    "poppet_switches", "settle", "trace_force",
 ]
 
 # columns of the recorded trace
@@ -150,4 +150,15 @@ def poppet_switches(t: np.ndarray, y: np.ndarray, stroke: float, tol: float = 1e
             if state is not None or ti > t[0]:
                 out.append((float(ti), s))
             state = s
+    return out
+
+
+def trace_force(model: Model, tr: Trace) -> np.ndarray:
+    """Cylinder force per sample of a trace, N: the plant's own law (pressure
+    areas, friction and end stops; ``circuit.cylinder_force``)."""
+    P = pack(model)
+    g = geometry_array(model.linkage)
+    out = np.empty(tr.t.size)
+    for i, (x, th, om, pc, pr) in enumerate(zip(tr.x, tr.theta, tr.omega, tr.p_c, tr.p_r)):
+        out[i] = cylinder_force(P, x, kinematics(g, th)[1] * om, pc, pr)
     return out

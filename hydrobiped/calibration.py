@@ -32,14 +32,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from .params import Model
+from .runlog import OFFSET_FIELDS
 
 __all__ = ["Nuisance", "NUISANCES", "OFFSET_RANGE_MPA", "OFFSET_FIELDS",
            "apply_nuisances", "get_nuisance", "identifiable", "profile_offsets"]
 
 OFFSET_RANGE_MPA = 0.05
 OFFSET_PRIOR_SD_MPA = OFFSET_RANGE_MPA / 2.0
-OFFSET_FIELDS = {"p_a_mpa": "p_a_offset", "p_b_mpa": "p_b_offset",
-                 "p_cap_mpa": "p_cap_offset", "p_rod_mpa": "p_rod_offset"}
 # a nuisance whose posterior sd after the `none` fit is above this share of
 # its prior sd is held at the nominal value (the data hardly inform it)
 IDENTIFIABLE_SHRINK = 0.7

@@ -10,6 +10,7 @@ from .bench import poppet_switches, simulate, static_state, valves_closed_inputs
 from .cliargs import Progress, count, number, print_json, seed
 from .dataset import write_dataset
 from .params import load_model
+from .runlog import columns_from_joint, columns_from_trace
 
 HELP = "run a reference-bench experiment"
 
@@ -31,13 +32,8 @@ def _valves_closed(args) -> int:
     peaks = {"p_a_max_mpa": float(tr.p_a.max() / 1e6), "p_b_max_mpa": float(tr.p_b.max() / 1e6),
              "p_a_min_mpa": float(tr.p_a.min() / 1e6), "p_b_min_mpa": float(tr.p_b.min() / 1e6)}
     if args.out:
-        write_dataset(args.out, {
-            "time_s": t, "pump_speed_cmd_rpm": n, "p_a_mpa": tr.p_a / 1e6,
-            "p_b_mpa": tr.p_b / 1e6, "valve_1a_cmd": u[:, 1], "valve_1b_cmd": u[:, 2],
-            "p_cap_mpa": tr.p_c / 1e6, "p_rod_mpa": tr.p_r / 1e6,
-            "joint_deg": np.degrees(tr.theta), "pump_speed_rpm": tr.n,
-            "pfcv_y_mm": tr.y * 1e3},
-            sidecar={"rig": "reference-bench", "description": "hydrobiped bench valves-closed",
+        write_dataset(args.out, columns_from_trace(t, tr, u),
+                      sidecar={"rig": "reference-bench", "description": "hydrobiped bench valves-closed",
                      "joint0_deg": 0.0, "pfcv_y0_mm": 0.0})
     _record(args, _trace_runlog(tr, model, args), "valves-closed")
     if args.json:
@@ -131,13 +127,8 @@ def _tracking(args) -> int:
     if args.out:
         r = runs["proposed" if "proposed" in runs else names[0]]
         j = r.joints["hip"]
-        write_dataset(args.out, {
-            "time_s": r.t, "pump_speed_cmd_rpm": j.pump_speed_cmd, "p_a_mpa": j.p_a / 1e6,
-            "p_b_mpa": j.p_b / 1e6, "valve_1a_cmd": j.valve_1a, "valve_1b_cmd": j.valve_1b,
-            "p_cap_mpa": j.p_cap / 1e6, "p_rod_mpa": j.p_rod / 1e6,
-            "joint_deg": np.degrees(j.theta), "joint_demand_deg": np.degrees(j.theta_demand),
-            "pump_speed_rpm": j.pump_speed, "pfcv_y_mm": j.poppet_y * 1e3},
-            sidecar={"rig": "reference-bench", "joint0_deg": float(np.degrees(j.theta[0])),
+        write_dataset(args.out, columns_from_joint(r.t, j),
+                      sidecar={"rig": "reference-bench", "joint0_deg": float(np.degrees(j.theta[0])),
                      "pfcv_y0_mm": float(j.poppet_y[0] * 1e3),
                      "description": f"hydrobiped bench {args.case} ({r.meta['controller']})"})
     prog.close()

@@ -10,6 +10,7 @@ import numpy as np
 from .cliargs import check_not_inputs, check_output, number, print_json
 from .dataset import read_dataset, sidecar_path, write_dataset
 from .params import load_model
+from .runlog import PRESSURE_COLUMNS
 from .replay import SETTLE_S, replay, simulated_columns
 
 HELP = "simulate a measured dataset's inputs with the model"
@@ -41,7 +42,7 @@ def run(args) -> int:
     cols = simulated_columns(ds, tr, model)
     write_dataset(args.out, cols)
     res = {}
-    for c in ("p_a_mpa", "p_b_mpa", "p_cap_mpa", "p_rod_mpa", "joint_deg"):
+    for c in PRESSURE_COLUMNS + ("joint_deg",):
         if ds.has(c):
             r = cols[c] - ds.columns[c]
             res[c] = float(np.sqrt(np.mean(r * r)))

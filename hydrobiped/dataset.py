@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import UserError, atomic_path
+from .runlog import PRESSURE_COLUMNS
 
 __all__ = ["DataError", "Dataset", "read_dataset", "write_dataset", "REQUIRED",
            "OPTIONAL", "PRESSURE_COLUMNS", "KNOWN_RIGS"]
@@ -31,7 +32,6 @@ __all__ = ["DataError", "Dataset", "read_dataset", "write_dataset", "REQUIRED",
 REQUIRED = ("time_s", "pump_speed_cmd_rpm", "p_a_mpa", "p_b_mpa")
 OPTIONAL = ("valve_1a_cmd", "valve_1b_cmd", "p_cap_mpa", "p_rod_mpa", "joint_deg",
             "joint_demand_deg", "pump_speed_rpm")
-PRESSURE_COLUMNS = ("p_a_mpa", "p_b_mpa", "p_cap_mpa", "p_rod_mpa")
 KNOWN_RIGS = ("reference-bench",)
 SIDECAR_NUMBERS = ("load_mass_kg", "load_arm_m", "oil_temp_c", "joint0_deg", "pfcv_y0_mm")
 

@@ -52,6 +52,7 @@ from .diagnose_fit import (CHANNELS, FINAL_TOL, Candidate, FitProblem, cause_nam
 from .diagnose_search import Workers, available_cores, fit_none, fit_pairs, fit_singles
 from .effects import EFFECT_NAMES, apply_effect, get_effect, observable_effects
 from .noise_model import DETREND_S, fit_noise_model, white_noise_model
+from .runlog import PRESSURE_COLUMNS
 from .params import Model
 
 __all__ = ["CHANNELS", "diagnose", "Diagnosis", "Candidate", "noise_level",
@@ -126,7 +127,7 @@ def residual_map(ds: Dataset, sim: np.ndarray, chans, noise) -> tuple[list, list
         mask[i:np.searchsorted(t, t[i] + 0.3)] = True
     conds["after pump reversals (0.3 s)"] = mask
     conds["at standstill (|n_cmd| < 100 rpm)"] = np.abs(n) < 100.0
-    pcols = [c for c in ("p_a_mpa", "p_b_mpa", "p_cap_mpa", "p_rod_mpa") if c in ds.columns]
+    pcols = [c for c in PRESSURE_COLUMNS if c in ds.columns]
     pmax = np.max(np.column_stack([ds.columns[c] for c in pcols]), axis=1)
     conds["at high pressure (top 20 %)"] = pmax >= np.quantile(pmax, 0.8)
     conds["first third of the record"] = t < t[0] + (t[-1] - t[0]) / 3

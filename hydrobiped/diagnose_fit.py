@@ -30,21 +30,18 @@ from .effects import apply_effect, get_effect
 from .noise_model import NoiseModel
 from .params import Model
 from .replay import replay
+from .runlog import COLUMN, OFFSET_FIELDS
 
 __all__ = ["CHANNELS", "FitProblem", "Candidate", "fit", "score", "criterion", "judge", "cause_name", "resid_task",
            "FINAL_TOL"]
 
 # measured channel -> (trace attribute, factor to the file unit, noise floor)
 CHANNELS = {
-    "p_a_mpa": ("p_a", 1e-6, 1e-3),
-    "p_b_mpa": ("p_b", 1e-6, 1e-3),
-    "p_cap_mpa": ("p_c", 1e-6, 1e-3),
-    "p_rod_mpa": ("p_r", 1e-6, 1e-3),
-    "joint_deg": ("theta", 180.0 / math.pi, 1e-3),
-    "pump_speed_rpm": ("n", 1.0, 0.1),
+    c: (COLUMN[c].trace, COLUMN[c].scale, floor)
+    for c, floor in (("p_a_mpa", 1e-3), ("p_b_mpa", 1e-3), ("p_cap_mpa", 1e-3),
+                     ("p_rod_mpa", 1e-3), ("joint_deg", 1e-3), ("pump_speed_rpm", 0.1))
 }
-OFFSET_ATTR = {"p_a_mpa": "p_a_offset", "p_b_mpa": "p_b_offset",
-               "p_cap_mpa": "p_cap_offset", "p_rod_mpa": "p_rod_offset"}
+OFFSET_ATTR = OFFSET_FIELDS
 FINAL_TOL = 1e-6
 DIFF_STEP = 1e-2
 BROYDEN_REFRESH = 3     # forward-difference Jacobian every 3rd accepted step

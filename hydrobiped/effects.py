@@ -28,6 +28,7 @@ import math
 from dataclasses import dataclass
 
 from .params import Model
+from .runlog import PRESSURE_COLUMNS
 
 __all__ = ["Param", "Effect", "CATALOG", "EFFECT_NAMES", "SCENARIOS", "get_effect",
            "draw_plausible",
@@ -70,7 +71,7 @@ class Effect:
         raise KeyError(name)
 
 
-PRESSURES = ("p_a_mpa", "p_b_mpa", "p_cap_mpa", "p_rod_mpa")
+PRESSURES = PRESSURE_COLUMNS
 
 CATALOG: tuple[Effect, ...] = (
     Effect(

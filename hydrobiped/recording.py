@@ -37,7 +37,7 @@ from typing import Any, Iterable
 import numpy as np
 
 from .errors import UserError, atomic_path
-from .runlog import MODE_PRESSURE, JointLog, RunLog, error_stats
+from .runlog import COLUMNS, MODE_PRESSURE, JointLog, RunLog, error_stats
 
 __all__ = ["record_run", "summarize_log", "Recorder", "make_blueprint", "SIGNALS",
            "FORMAT", "TIMELINE", "joint_entity", "SUMMARY_KEYS"]
@@ -1022,6 +1022,19 @@ class Recorder:
 
 
 # ---------------------------------------------------------------- diagnosis
+def _measured_joint(ds, u: np.ndarray) -> JointLog:
+    """A dataset's measured signals as a joint log, SI (through the one column
+    map, ``runlog.COLUMNS``); what the data do not hold is nan."""
+    j = JointLog.empty(ds.t.size)
+    for c in COLUMNS:
+        if c.log is not None and c.name in ds.columns:
+            setattr(j, c.log, ds.columns[c.name] / c.scale)
+    j.pump_speed_cmd, j.valve_1a, j.valve_1b = u[:, 0].copy(), u[:, 1].copy(), u[:, 2].copy()
+    j.theta_demand = j.theta            # a dataset's demand is what it measured
+    j.poppet_y = np.full(ds.t.size, np.nan)   # not a measured signal of the bench
+    return j
+
+
 def record_diagnosis(path, ds, diagnosis, nominal_model, *, pose_rate_hz: float = 50.0) -> dict:
     """Record a diagnosis: the measured channels and the nominal and extended
     models' replays of the same inputs, as three "joints" of one bench log
@@ -1030,34 +1043,24 @@ def record_diagnosis(path, ds, diagnosis, nominal_model, *, pose_rate_hz: float 
     error is the model's residual and ``review`` reports it.  The diagnosis
     JSON is kept in ``meta/text/diagnosis``."""
     from . import __version__
+    from .bench import trace_force
     from .replay import replay
 
     t = np.asarray(ds.t, dtype=np.float64) - float(ds.t[0])
     n = t.size
     nan = np.full(n, np.nan)
 
-    def col(name, scale=1.0):
-        return ds.columns[name] * scale if name in ds.columns else nan.copy()
-
     u = ds.inputs()
-    theta_meas = np.radians(col("joint_deg"))
-    measured = JointLog(p_a=col("p_a_mpa", 1e6), p_b=col("p_b_mpa", 1e6),
-                        p_cap=col("p_cap_mpa", 1e6), p_rod=col("p_rod_mpa", 1e6),
-                        poppet_y=nan.copy(), poppet_y_pred=nan.copy(),
-                        mode=np.zeros(n, dtype=np.int8), pump_speed_cmd=u[:, 0].copy(),
-                        pump_speed=col("pump_speed_rpm"), valve_1a=u[:, 1].copy(),
-                        valve_1b=u[:, 2].copy(), x=nan.copy(), force=nan.copy(),
-                        theta_demand=theta_meas, theta=theta_meas)
+    measured = _measured_joint(ds, u)
     joints = {"measured": measured}
     for name, model in (("nominal", nominal_model), ("extended", diagnosis.model)):
         tr = replay(ds, model)
-        c = model.cylinder
         joints[name] = JointLog(
             p_a=tr.p_a, p_b=tr.p_b, p_cap=tr.p_c, p_rod=tr.p_r, poppet_y=tr.y,
             poppet_y_pred=nan.copy(), mode=np.zeros(n, dtype=np.int8),
             pump_speed_cmd=u[:, 0].copy(), pump_speed=tr.n, valve_1a=u[:, 1].copy(),
-            valve_1b=u[:, 2].copy(), x=tr.x, force=tr.p_c * c.cap_area - tr.p_r * c.rod_area,
-            theta_demand=theta_meas if ds.has("joint_deg") else tr.theta.copy(),
+            valve_1b=u[:, 2].copy(), x=tr.x, force=trace_force(model, tr),
+            theta_demand=measured.theta if ds.has("joint_deg") else tr.theta.copy(),
             theta=tr.theta)
     report = diagnosis.as_json()
     meta = {"command": "diagnose", "dataset": str(ds.path), "cause": report.get("cause"),

@@ -19,6 +19,7 @@ import numpy as np
 from .bench import Trace, settle, simulate, static_state
 from .dataset import Dataset
 from .params import Model
+from .runlog import COLUMNS, OFFSET_FIELDS
 
 __all__ = ["model_for_dataset", "replay", "simulated_columns", "SETTLE_S"]
 
@@ -62,13 +63,14 @@ def simulated_columns(ds: Dataset, tr: Trace, model: Model | None = None) -> dic
     """The dataset's column names, filled with simulated values (inputs
     copied); pressures plus the model's calibrated sensor offsets when given."""
     cal = model.calibration if model is not None else None
-    off = ((cal.p_a_offset, cal.p_b_offset, cal.p_cap_offset, cal.p_rod_offset)
-           if cal is not None else (0.0, 0.0, 0.0, 0.0))
-    sim = {
-        "p_a_mpa": (tr.p_a + off[0]) / 1e6, "p_b_mpa": (tr.p_b + off[1]) / 1e6,
-        "p_cap_mpa": (tr.p_c + off[2]) / 1e6, "p_rod_mpa": (tr.p_r + off[3]) / 1e6,
-        "joint_deg": np.degrees(tr.theta), "pump_speed_rpm": tr.n,
-    }
+    sim = {}
+    for c in COLUMNS:
+        if c.trace is None or c.name == "pfcv_y_mm":
+            continue
+        si = getattr(tr, c.trace)
+        if cal is not None and c.name in OFFSET_FIELDS:
+            si = si + getattr(cal, OFFSET_FIELDS[c.name])
+        sim[c.name] = si * c.scale
     out = {}
     for name in ds.columns:
         out[name] = sim[name] if name in sim else ds.columns[name]

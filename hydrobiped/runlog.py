@@ -16,7 +16,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 __all__ = ["JointLog", "RunLog", "MODE_FLOW", "MODE_PRESSURE", "error_stats", "json_clean",
-           "json_text"]
+           "json_text", "Column", "COLUMNS", "COLUMN", "PRESSURE_COLUMNS", "OFFSET_FIELDS",
+           "columns_from_joint", "columns_from_trace"]
 
 MODE_FLOW = 0
 MODE_PRESSURE = 1
@@ -70,6 +71,63 @@ class RunLog:
     meta: dict = field(default_factory=dict)
     summary: dict = field(default_factory=dict)
     robot: dict | None = None
+
+
+@dataclass(frozen=True)
+class Column:
+    """One measured-data column (docs/model.md, Data format) and the names the
+    same signal has in a run log (:class:`JointLog` field) and in the bench's
+    sampled trace (``Trace`` column of the open-loop bench).  The file holds
+    ``SI value * scale``."""
+    name: str
+    log: str | None
+    trace: str | None
+    scale: float
+    unit: str
+
+
+_DEG = 180.0 / math.pi
+# The one map between traces, run logs and datasets; everything that writes or
+# reads a dataset column by a signal's name goes through it.
+COLUMNS = (
+    Column("pump_speed_cmd_rpm", "pump_speed_cmd", None, 1.0, "rpm"),
+    Column("p_a_mpa", "p_a", "p_a", 1e-6, "MPa"),
+    Column("p_b_mpa", "p_b", "p_b", 1e-6, "MPa"),
+    Column("valve_1a_cmd", "valve_1a", None, 1.0, "1"),
+    Column("valve_1b_cmd", "valve_1b", None, 1.0, "1"),
+    Column("p_cap_mpa", "p_cap", "p_c", 1e-6, "MPa"),
+    Column("p_rod_mpa", "p_rod", "p_r", 1e-6, "MPa"),
+    Column("joint_deg", "theta", "theta", _DEG, "deg"),
+    Column("joint_demand_deg", "theta_demand", None, _DEG, "deg"),
+    Column("pump_speed_rpm", "pump_speed", "n", 1.0, "rpm"),
+    Column("pfcv_y_mm", "poppet_y", "y", 1e3, "mm"),
+)
+COLUMN = {c.name: c for c in COLUMNS}
+PRESSURE_COLUMNS = ("p_a_mpa", "p_b_mpa", "p_cap_mpa", "p_rod_mpa")
+# pressure column -> its sensor-offset field in a model's [calibration]
+OFFSET_FIELDS = {"p_a_mpa": "p_a_offset", "p_b_mpa": "p_b_offset",
+                 "p_cap_mpa": "p_cap_offset", "p_rod_mpa": "p_rod_offset"}
+
+
+def columns_from_joint(t: np.ndarray, j: JointLog) -> dict[str, np.ndarray]:
+    """A dataset's columns (file units) from one joint's run log."""
+    out = {"time_s": t}
+    for c in COLUMNS:
+        out[c.name] = getattr(j, c.log) * c.scale
+    return out
+
+
+def columns_from_trace(t: np.ndarray, tr, u: np.ndarray) -> dict[str, np.ndarray]:
+    """A dataset's columns from an open-loop trace ``tr`` and its inputs
+    ``u`` (n, 3): pump speed command rpm, valve 1a, valve 1b."""
+    inputs = {"pump_speed_cmd_rpm": u[:, 0], "valve_1a_cmd": u[:, 1], "valve_1b_cmd": u[:, 2]}
+    out = {"time_s": t}
+    for c in COLUMNS:
+        if c.trace is not None:
+            out[c.name] = getattr(tr, c.trace) * c.scale
+        elif c.name in inputs:
+            out[c.name] = inputs[c.name]
+    return out
 
 
 def error_stats(t: np.ndarray, err_rad: np.ndarray, window: tuple[float, float]):

@@ -51,6 +51,7 @@ from .dataset import Dataset
 from .effects import SCENARIOS, apply_effect, get_effect
 from .params import Model
 from .replay import replay
+from .runlog import COLUMN, PRESSURE_COLUMNS
 
 __all__ = ["SCENARIOS", "scenario_inputs", "open_loop_inputs", "make_dataset",
            "JOINT_NOISE_DEG", "SPEED_NOISE_RPM", "DEFAULT_NOISE_MPA", "RIG_CONSTANTS",
@@ -99,7 +100,6 @@ RIG_CONSTANTS = {
     "poppet_mass": "pfcv.mass",
     "load_mass": "load.mass",
 }
-PRESSURE_COLUMNS = ("p_a_mpa", "p_b_mpa", "p_cap_mpa", "p_rod_mpa")
 
 
 def coloured_noise(rng, n: int, sigma: float, tau: float, dt: float) -> np.ndarray:
@@ -186,7 +186,8 @@ def _add_measurements(cols, tr, rng, dt, noise_mpa, tau, joint_noise, offsets) -
     """Measured channels: the plant's signals plus offsets and noise (the
     draw order of the original white-noise data is kept)."""
     nt = tr.t.size
-    for col, sig in zip(PRESSURE_COLUMNS, (tr.p_a, tr.p_b, tr.p_c, tr.p_r)):
+    for col in PRESSURE_COLUMNS:
+        sig = getattr(tr, COLUMN[col].trace)
         cols[col] = (sig / 1e6 + float(offsets.get(col, 0.0))
                      + coloured_noise(rng, nt, noise_mpa, tau, dt))
     cols["joint_deg"] = np.degrees(tr.theta) + coloured_noise(rng, nt, joint_noise, tau, dt)
