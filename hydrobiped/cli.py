@@ -1,7 +1,7 @@
 """``hydrobiped`` command line: one sub-command per module ``cmd_*``.
 
-Each command module defines ``HELP`` (one line), ``add_arguments(parser)`` and
-``run(args) -> int``.  Only the chosen command's module is imported, so
+Each command module defines ``add_arguments(parser)`` and ``run(args) ->
+int``; its one-line description is in ``COMMANDS``.  Only the chosen command's module is imported, so
 ``hydrobiped --help`` is instant.  User errors (bad files, bad options, bad
 data) print one line ``hydrobiped: error: ...`` and exit with code 2.
 """

@@ -12,7 +12,6 @@ from .dataset import write_dataset
 from .params import load_model
 from .runlog import columns_from_joint, columns_from_trace
 
-HELP = "run a reference-bench experiment"
 
 
 def _valves_closed(args) -> int:

@@ -14,7 +14,6 @@ from .errors import UserError, atomic_output
 from .params import dump_model, load_model
 from .runlog import json_text
 
-HELP = "find what the model gets wrong on measured data"
 
 
 def add_arguments(p):

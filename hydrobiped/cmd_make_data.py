@@ -13,7 +13,6 @@ from .params import load_model
 from .synth import (DEFAULT_NOISE_MPA, JOINT_NOISE_DEG, PRESSURE_COLUMNS, RIG_CONSTANTS,
                     SPEED_NOISE_RPM, make_dataset)
 
-HELP = "write a synthetic measured dataset"
 
 _EFFECT_HELP = ", ".join(
     f"{e.name}=" + ",".join(p.name for p in e.params) for e in

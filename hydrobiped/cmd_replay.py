@@ -13,7 +13,6 @@ from .params import load_model
 from .runlog import PRESSURE_COLUMNS
 from .replay import SETTLE_S, replay, simulated_columns
 
-HELP = "simulate a measured dataset's inputs with the model"
 
 
 def add_arguments(p):

@@ -7,7 +7,6 @@ import sys
 
 from .cliargs import print_json
 
-HELP = "summarise a Rerun .rrd recording"
 
 
 def add_arguments(p) -> None:

@@ -7,7 +7,6 @@ from pathlib import Path
 
 from .errors import UserError
 
-HELP = "run a study (sweep, Monte Carlo, gain search) locally or on a Ray cluster"
 
 
 def add_arguments(p):

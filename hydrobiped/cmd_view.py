@@ -7,7 +7,6 @@ import sys
 
 from .errors import UserError
 
-HELP = "watch a walk or a bench case live in MuJoCo's interactive viewer"
 BENCH_CASES = ("sine-0.25", "sine-0.5", "walking")
 
 

@@ -12,7 +12,6 @@ from .cliargs import (Progress, check_not_inputs, check_output, check_suffix, pr
                       reject_unused, seed)
 from .errors import UserError
 
-HELP = "walk the biped in MuJoCo with hydraulic hip-pitch joints"
 CONTROLLER_NAMES = ("baseline", "proposed", "improved")
 
 

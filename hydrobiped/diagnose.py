@@ -50,7 +50,7 @@ from .dataset import DataError, Dataset
 from .diagnose_fit import (CHANNELS, FINAL_TOL, Candidate, FitProblem, cause_name, criterion,
                            fill, judge, lsq, score)
 from .diagnose_search import Workers, available_cores, fit_none, fit_pairs, fit_singles
-from .effects import EFFECT_NAMES, apply_effect, get_effect, observable_effects
+from .effects import apply_effect, get_effect, observable_effects
 from .noise_model import DETREND_S, fit_noise_model, white_noise_model
 from .runlog import PRESSURE_COLUMNS
 from .params import Model
@@ -387,10 +387,6 @@ def diagnose(ds: Dataset, model: Model, *, decimate: int | None = None,
                      equivalent, nominal_rmse, extended_rmse, gain, gain_ch, effect_gain,
                      table, conc, float(ds.t[n_train]), float(ds.t[n_val]), secs, ext,
                      held, noise_m.as_json(chans), workers)
-
-
-def effect_names() -> tuple[str, ...]:
-    return EFFECT_NAMES
 
 
 from .diagnose_report import format_report  # noqa: E402  (re-export)
