@@ -53,14 +53,7 @@ def main(argv: list[str] | None = None) -> int:
               f"(choose from {', '.join(COMMANDS)})", file=sys.stderr)
         return 2
     module_name, desc = COMMANDS[name]
-    try:
-        mod = importlib.import_module(module_name)
-    except ModuleNotFoundError as exc:
-        if exc.name == module_name:
-            print(f"hydrobiped: error: command {name!r} is not available in this build",
-                  file=sys.stderr)
-            return 2
-        raise
+    mod = importlib.import_module(module_name)
     parser = OneLineParser(prog=f"hydrobiped {name}", description=desc,
                            formatter_class=argparse.RawDescriptionHelpFormatter)
     mod.add_arguments(parser)

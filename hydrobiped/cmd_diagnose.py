@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib
 import sys
 from pathlib import Path
 
@@ -48,19 +47,9 @@ def add_arguments(p):
 
 
 def _recorder():
-    """hydrobiped.recording.record_diagnosis, or a clear UserError."""
-    try:
-        rec = importlib.import_module("hydrobiped.recording")
-    except ModuleNotFoundError as exc:
-        if exc.name == "hydrobiped.recording":
-            raise UserError("--record: recording is not available in this build "
-                            "(module hydrobiped.recording missing)") from None
-        raise
-    fn = getattr(rec, "record_diagnosis", None)
-    if fn is None:
-        raise UserError("--record: hydrobiped.recording has no record_diagnosis(); "
-                        "this build cannot record a diagnosis")
-    return fn
+    """The diagnosis recorder, imported before the long fit (rerun is heavy)."""
+    from .recording import record_diagnosis
+    return record_diagnosis
 
 
 def _effects_option(text):
