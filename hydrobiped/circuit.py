@@ -56,14 +56,15 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from .laws import bulk_modulus_eff, orifice_flow, relief_flow
+from .laws import P_ATM, bulk_modulus_eff, orifice_dflow, orifice_flow, relief_flow
 from .linkage import geometry_array, kinematics
 from .params import Model
 
 __all__ = [
     "Z_PA", "Z_PB", "Z_PC", "Z_PR", "Z_Y", "Z_YD", "Z_N", "Z_TH", "Z_OM", "NZ",
     "MECH_BENCH", "MECH_PRESCRIBED", "pack", "advance", "cylinder_force",
-    "Circuit", "Flows", "ACC_NAMES", "NACC",
+    "Circuit", "Flows", "ACC_NAMES", "NACC", "NFLOW", "INTEGRATORS", "IMPLICIT_SUBSTEP",
+    "integrator_of", "with_integrator",
 ]
 
 Z_PA, Z_PB, Z_PC, Z_PR, Z_Y, Z_YD, Z_N, Z_TH, Z_OM = range(9)
@@ -75,7 +76,7 @@ MECH_PRESCRIBED = 1
 (K_DISP, K_NLIM, K_RV_SET, K_RV_G, K_VRV_SET, K_VRV_G, K_AC, K_AR, K_STROKE,
  K_ES_K, K_ES_D, K_VA, K_VB, K_VC0, K_VR0, K_BULK, K_RHO, K_PFLOOR, K_CDAV,
  K_DPCR, K_AP, K_D2, K_ANN, K_AT, K_LX, K_PM, K_PB, K_FS0, K_PCD, K_LM, K_LL,
- K_LI, K_LD, K_G, K_CIL, K_CPL, K_AIR, K_FC, K_BC, K_TAUM, NPARAM) = range(41)
+ K_LI, K_LD, K_G, K_CIL, K_CPL, K_AIR, K_FC, K_BC, K_TAUM, K_HIMP, NPARAM) = range(42)
 
 ACC_NAMES = (
     "pump",          # pump displacement flow B -> A
@@ -95,6 +96,14 @@ ACC_NAMES = (
     "comp_a", "comp_b", "comp_c", "comp_r",  # integral of V/K dp (compression)
 )
 NACC = len(ACC_NAMES)
+(ACC_PUMP, ACC_PUMP_LEAK, ACC_RELIEF_A, ACC_RELIEF_B, ACC_PFCV_A, ACC_PFCV_B, ACC_VALVE_1A,
+ ACC_VALVE_1B, ACC_VRV1, ACC_VRV2, ACC_INTERNAL_LEAK, ACC_CAP_SWEPT, ACC_ROD_SWEPT,
+ ACC_CAV_A, ACC_CAV_B, ACC_CAV_C, ACC_CAV_R,
+ ACC_COMP_A, ACC_COMP_B, ACC_COMP_C, ACC_COMP_R) = range(NACC)
+NFLOW = ACC_ROD_SWEPT + 1     # the flows a derivative evaluation fills (pump .. rod_swept)
+
+INTEGRATORS = ("explicit", "implicit")
+IMPLICIT_SUBSTEP = 1e-3       # s, the implicit scheme's sub-step when none is set
 
 
 def pack(model: Model) -> np.ndarray:
@@ -141,7 +150,26 @@ def pack(model: Model) -> np.ndarray:
     P[K_FC] = m.effects.cylinder_friction_coulomb
     P[K_BC] = m.effects.cylinder_friction_viscous
     P[K_TAUM] = m.effects.motor_lag
+    P[K_HIMP] = m.integration.implicit_substep
     return P
+
+
+def integrator_of(model: Model) -> str:
+    """The scheme :func:`advance` takes for ``model``: "explicit" or "implicit"."""
+    return "implicit" if model.integration.implicit_substep > 0.0 else "explicit"
+
+
+def with_integrator(model: Model, name: str) -> Model:
+    """``model`` with the integrator ``name`` ("explicit": Heun sub-steps of
+    ``integration.max_substep``, the reference; "implicit": TR-BDF2 with
+    sub-steps of ``integration.implicit_substep``, or :data:`IMPLICIT_SUBSTEP`
+    when the model sets none).  Unchanged when it already uses it."""
+    if name not in INTEGRATORS:
+        raise ValueError(f"unknown integrator {name!r} (known: {', '.join(INTEGRATORS)})")
+    if name == integrator_of(model):
+        return model
+    h = 0.0 if name == "explicit" else IMPLICIT_SUBSTEP
+    return model.replace(**{"integration.implicit_substep": h})
 
 
 @njit(cache=True)
@@ -173,7 +201,8 @@ def cylinder_force(P, x, v, pc, pr):
 
 @njit(cache=True)
 def _derivs(P, g, pa, pb, pc, pr, y, n, th, om, ua, ub, mode, fl):
-    """Pressure and joint derivatives; fills the 13 flows into ``fl``."""
+    """Pressure and joint derivatives; fills the 13 flows (``ACC_PUMP`` ..
+    ``ACC_ROD_SWEPT``) into ``fl``."""
     rho, dpcr = P[K_RHO], P[K_DPCR]
     x, dxdth, _, _, _, _, _ = kinematics(g, th)
     v = dxdth * om
@@ -204,25 +233,45 @@ def _derivs(P, g, pa, pb, pc, pr, y, n, th, om, ua, ub, mode, fl):
         dom = tau / inertia
     else:
         dom = 0.0
-    fl[0] = qp
-    fl[1] = qpl
-    fl[2] = qrva
-    fl[3] = qrvb
-    fl[4] = qta
-    fl[5] = qtb
-    fl[6] = q1a
-    fl[7] = q1b
-    fl[8] = qv1
-    fl[9] = qv2
-    fl[10] = qil
-    fl[11] = ac * v
-    fl[12] = ar * v
+    fl[ACC_PUMP] = qp
+    fl[ACC_PUMP_LEAK] = qpl
+    fl[ACC_RELIEF_A] = qrva
+    fl[ACC_RELIEF_B] = qrvb
+    fl[ACC_PFCV_A] = qta
+    fl[ACC_PFCV_B] = qtb
+    fl[ACC_VALVE_1A] = q1a
+    fl[ACC_VALVE_1B] = q1b
+    fl[ACC_VRV1] = qv1
+    fl[ACC_VRV2] = qv2
+    fl[ACC_INTERNAL_LEAK] = qil
+    fl[ACC_CAP_SWEPT] = ac * v
+    fl[ACC_ROD_SWEPT] = ar * v
     return dpa, dpb, dpc, dpr, dom, x
 
 
 @njit(cache=True)
 def _clip(u, lo, hi):
     return lo if u < lo else (hi if u > hi else u)
+
+
+@njit(cache=True)
+def _input_at(u0, u1, k, s, lo, hi):
+    """Input ``k`` interpolated linearly at the fraction ``s`` of the step, clipped."""
+    return _clip(u0[k] + (u1[k] - u0[k]) * s, lo, hi)
+
+
+@njit(cache=True)
+def _pump_speed(n, u0, u1, s0, s1, h, nlim, taum):
+    """Pump speed at the start and end of a sub-step [s0, s1] (fractions of
+    the step): the command, or with motor lag the exact first-order response
+    to the command ramping linearly over the sub-step."""
+    ncmd1 = _input_at(u0, u1, 0, s1, -nlim, nlim)
+    if taum > 0.0:
+        ncmd0 = _input_at(u0, u1, 0, s0, -nlim, nlim)
+        e = math.exp(-h / taum)
+        slope = (ncmd1 - ncmd0) / h
+        return n, ncmd1 - slope * taum + (n - ncmd0 + slope * taum) * e
+    return _input_at(u0, u1, 0, s0, -nlim, nlim), ncmd1
 
 
 @njit(cache=True)
@@ -255,100 +304,521 @@ def _poppet(P, y, yd, pa, pb, h):
 
 
 @njit(cache=True)
+def _chamber_volumes(P, x):
+    """(V_C, V_R) at piston position x."""
+    return P[K_VC0] + P[K_AC] * x, P[K_VR0] + P[K_AR] * (P[K_STROKE] - x)
+
+
+@njit(cache=True)
+def _floor_and_books(P, acc, p0, p1, x0):
+    """Pressure floor as a projection of the new node pressures ``p1``
+    (pa, pb, pc, pr, modified in place): the volume it creates is booked as
+    cavitation (``ACC_CAV_*``); then the compression ``V/K (p1 - p0)`` of
+    each node at the start-of-sub-step volume and modulus (``ACC_COMP_*``)."""
+    floor, kb, air = P[K_PFLOOR], P[K_BULK], P[K_AIR]
+    vc, vr = _chamber_volumes(P, x0)
+    vol = (P[K_VA], P[K_VB], vc, vr)
+    for i in range(4):
+        k0 = bulk_modulus_eff(p0[i], kb, air)
+        if p1[i] < floor:
+            acc[ACC_CAV_A + i] += (floor - p1[i]) * vol[i] / k0
+            p1[i] = floor
+    for i in range(4):
+        k0 = bulk_modulus_eff(p0[i], kb, air)
+        acc[ACC_COMP_A + i] += (p1[i] - p0[i]) * vol[i] / k0
+
+
+@njit(cache=True)
+def _heun(P, g, p, y, n0, n1, th, om, ua0, ub0, ua1, ub1, h, mode, fl1, fl2, p1):
+    """Heun's method (explicit trapezoid) for pressures and joint over one
+    sub-step; the stage-1 pressures are held on the floor.  Fills the flows
+    at both stages and the new pressures into ``p1``; returns (theta, omega,
+    x at the start)."""
+    floor = P[K_PFLOOR]
+    pa, pb, pc, pr = p[0], p[1], p[2], p[3]
+    dpa1, dpb1, dpc1, dpr1, dom1, xa = _derivs(P, g, pa, pb, pc, pr, y, n0, th, om,
+                                               ua0, ub0, mode, fl1)
+    pa_s = max(pa + h * dpa1, floor)
+    pb_s = max(pb + h * dpb1, floor)
+    pc_s = max(pc + h * dpc1, floor)
+    pr_s = max(pr + h * dpr1, floor)
+    th_s = th + h * om
+    om_s = om + h * dom1
+    dpa2, dpb2, dpc2, dpr2, dom2, _ = _derivs(P, g, pa_s, pb_s, pc_s, pr_s, y, n1,
+                                              th_s, om_s, ua1, ub1, mode, fl2)
+    p1[0] = pa + 0.5 * h * (dpa1 + dpa2)
+    p1[1] = pb + 0.5 * h * (dpb1 + dpb2)
+    p1[2] = pc + 0.5 * h * (dpc1 + dpc2)
+    p1[3] = pr + 0.5 * h * (dpr1 + dpr2)
+    th_new = th + 0.5 * h * (om + om_s)
+    om_new = om + 0.5 * h * (dom1 + dom2)
+    return th_new, om_new, xa
+
+
+@njit(cache=True)
+def _advance_explicit(z, u0, u1, P, g, dt, max_h, mode, acc):
+    """The explicit scheme (docs/circuit.md, "Integrators"): equal sub-steps
+    of at most ``max_h``, Heun for pressures and joint, semi-implicit Euler
+    for the poppet (with the pressures at the sub-step start)."""
+    nsub = int(math.ceil(dt / max_h - 1e-9))
+    if nsub < 1:
+        nsub = 1
+    h = dt / nsub
+    fl1 = np.empty(NFLOW)
+    fl2 = np.empty(NFLOW)
+    nlim, taum = P[K_NLIM], P[K_TAUM]
+    p = z[Z_PA:Z_PR + 1].copy()
+    p1 = np.empty(4)
+    y, yd, n, th, om = z[Z_Y], z[Z_YD], z[Z_N], z[Z_TH], z[Z_OM]
+    for i in range(nsub):
+        s0 = i / nsub
+        s1 = (i + 1) / nsub
+        n0, n1 = _pump_speed(n, u0, u1, s0, s1, h, nlim, taum)
+        ua0 = _input_at(u0, u1, 1, s0, 0.0, 1.0)
+        ub0 = _input_at(u0, u1, 2, s0, 0.0, 1.0)
+        ua1 = _input_at(u0, u1, 1, s1, 0.0, 1.0)
+        ub1 = _input_at(u0, u1, 2, s1, 0.0, 1.0)
+        th_new, om_new, xa = _heun(P, g, p, y, n0, n1, th, om, ua0, ub0, ua1, ub1,
+                                   h, mode, fl1, fl2, p1)
+        for k in range(NFLOW):
+            acc[k] += 0.5 * h * (fl1[k] + fl2[k])
+        _floor_and_books(P, acc, p, p1, xa)
+        # poppet with the pressures at the start of the sub-step
+        y, yd = _poppet(P, y, yd, p[0], p[1], h)
+        p[:] = p1
+        n = n1
+        if mode == MECH_BENCH:
+            th, om = th_new, om_new
+        else:
+            th = th + h * om
+    z[Z_PA:Z_PR + 1] = p
+    z[Z_Y], z[Z_YD], z[Z_N], z[Z_TH], z[Z_OM] = y, yd, n, th, om
+    return nsub
+
+
+# --------------------------------------------------------------------------
+# The implicit scheme (docs/circuit.md, "Integrators"): TR-BDF2 with Newton
+# on (p_A, p_B, p_C, p_R, theta, omega), the analytic Jacobian, and the
+# poppet in closed form between located events.
+# --------------------------------------------------------------------------
+TB_GAMMA = 2.0 - math.sqrt(2.0)     # the trapezoid stage ends at gamma h
+TB_D = 0.5 * TB_GAMMA               # diagonal weight of both implicit stages
+TB_W = math.sqrt(2.0) / 4.0         # BDF2 stage weight of f0 and f_gamma
+NW = 6                              # unknowns: p_A, p_B, p_C, p_R, theta, omega
+NEWTON_MAX = 12
+# Newton stops when every update is below these (Pa, rad, rad/s)
+NEWTON_TOL = (1e-2, 1e-2, 1e-2, 1e-2, 1e-11, 1e-9)
+
+
+@njit(cache=True)
+def _dbulk(p, k_oil, x0):
+    """d K_eff / d p of :func:`bulk_modulus_eff` (0 without air)."""
+    if x0 <= 0.0:
+        return 0.0
+    pabs = p + P_ATM
+    a = x0 * P_ATM / pabs
+    num = (1.0 - x0) + a
+    den = (1.0 - x0) / k_oil + a / pabs
+    dnum = -a / pabs
+    dden = -2.0 * a / (pabs * pabs)
+    return (dnum * den - num * dden) / (den * den)
+
+
+@njit(cache=True)
+def _rhs(P, g, w, y, n, ua, ub, mode, fl, f):
+    """f(w) of the implicit unknowns into ``f``; the flows into ``fl``."""
+    dpa, dpb, dpc, dpr, dom, x = _derivs(P, g, w[0], w[1], w[2], w[3], y, n, w[4], w[5],
+                                         ua, ub, mode, fl)
+    f[0], f[1], f[2], f[3], f[4], f[5] = dpa, dpb, dpc, dpr, w[5], dom
+    return x
+
+
+@njit(cache=True)
+def _node_sums(P, g, w, y, n, ua, ub, mode, fl):
+    """Net inflows S_A..S_R (m^3/s) from the flows of :func:`_derivs`."""
+    _derivs(P, g, w[0], w[1], w[2], w[3], y, n, w[4], w[5], ua, ub, mode, fl)
+    sa = fl[ACC_PUMP] - fl[ACC_PUMP_LEAK] - fl[ACC_RELIEF_A] - fl[ACC_PFCV_A] - fl[ACC_VALVE_1A]
+    sb = -fl[ACC_PUMP] + fl[ACC_PUMP_LEAK] - fl[ACC_RELIEF_B] - fl[ACC_PFCV_B] - fl[ACC_VALVE_1B]
+    sc = fl[ACC_VALVE_1B] - fl[ACC_VRV1] - fl[ACC_INTERNAL_LEAK] - fl[ACC_CAP_SWEPT]
+    sr = fl[ACC_VALVE_1A] - fl[ACC_VRV2] + fl[ACC_INTERNAL_LEAK] + fl[ACC_ROD_SWEPT]
+    return sa, sb, sc, sr
+
+
+@njit(cache=True)
+def _drelief(p, p_set, gain):
+    return gain if p > p_set else 0.0
+
+
+@njit(cache=True)
+def _jac_pressures(P, w, y, ua, ub, sums, vol, J):
+    """Rows 0-3 of the Jacobian, columns p_A..p_R: K/V dS/dp + dK/dp S/V."""
+    rho, dpcr, kb, air = P[K_RHO], P[K_DPCR], P[K_BULK], P[K_AIR]
+    pa, pb, pc, pr = w[0], w[1], w[2], w[3]
+    cpl, cil = P[K_CPL], P[K_CIL]
+    gta = orifice_dflow(P[K_PCD] * pfcv_area(P, y), pa, rho, dpcr)
+    gtb = orifice_dflow(P[K_PCD] * pfcv_area(P, P[K_LX] - y), pb, rho, dpcr)
+    g1a = orifice_dflow(ua * P[K_CDAV], pa - pr, rho, dpcr)
+    g1b = orifice_dflow(ub * P[K_CDAV], pb - pc, rho, dpcr)
+    dS = J            # dS_i/dp_j first, then scaled by K/V in place
+    dS[0, 0] = -cpl - _drelief(pa, P[K_RV_SET], P[K_RV_G]) - gta - g1a
+    dS[0, 1] = cpl
+    dS[0, 3] = g1a
+    dS[1, 0] = cpl
+    dS[1, 1] = -cpl - _drelief(pb, P[K_RV_SET], P[K_RV_G]) - gtb - g1b
+    dS[1, 2] = g1b
+    dS[2, 1] = g1b
+    dS[2, 2] = -g1b - _drelief(pc, P[K_VRV_SET], P[K_VRV_G]) - cil
+    dS[2, 3] = cil
+    dS[3, 0] = g1a
+    dS[3, 2] = cil
+    dS[3, 3] = -g1a - _drelief(pr, P[K_VRV_SET], P[K_VRV_G]) - cil
+    for i in range(4):
+        k = bulk_modulus_eff(w[i], kb, air)
+        for j in range(4):
+            J[i, j] = k / vol[i] * J[i, j]
+        J[i, i] += _dbulk(w[i], kb, air) * sums[i] / vol[i]
+
+
+@njit(cache=True)
+def _jacobian(P, g, w, y, n, ua, ub, mode, fl, J):
+    """Analytic Jacobian of :func:`_rhs` (orifice, relief, leak and bulk
+    modulus laws differentiated in closed form; the four-bar's d2x/dtheta2
+    by a central difference of its exact dx/dtheta)."""
+    J[:, :] = 0.0
+    th, om = w[4], w[5]
+    x, dxdth, _, _, _, _, _ = kinematics(g, th)
+    e = 1e-6
+    d2x = (kinematics(g, th + e)[1] - kinematics(g, th - e)[1]) / (2.0 * e)
+    vc, vr = _chamber_volumes(P, x)
+    sa, sb, sc, sr = _node_sums(P, g, w, y, n, ua, ub, mode, fl)
+    _jac_pressures(P, w, y, ua, ub, (sa, sb, sc, sr), (P[K_VA], P[K_VB], vc, vr), J)
+    ac, ar, kb, air = P[K_AC], P[K_AR], P[K_BULK], P[K_AIR]
+    kc, kr = bulk_modulus_eff(w[2], kb, air), bulk_modulus_eff(w[3], kb, air)
+    # chambers: V(x(theta)) and the swept flow A v, v = dx/dtheta omega
+    J[2, 4] = kc * (-ac * dxdth * sc / (vc * vc) - ac * d2x * om / vc)
+    J[2, 5] = -kc * ac * dxdth / vc
+    J[3, 4] = kr * (ar * dxdth * sr / (vr * vr) + ar * d2x * om / vr)
+    J[3, 5] = kr * ar * dxdth / vr
+    J[4, 5] = 1.0
+    if mode == MECH_BENCH:
+        _jac_joint(P, x, dxdth, d2x, w, J)
+
+
+@njit(cache=True)
+def _jac_joint(P, x, dxdth, d2x, w, J):
+    """Row 5 (the pendulum): d(tau/I)/d(p_C, p_R, theta, omega)."""
+    th, om = w[4], w[5]
+    v = dxdth * om
+    f = cylinder_force(P, x, v, w[2], w[3])
+    dfdv = 0.0
+    if P[K_FC] != 0.0 or P[K_BC] != 0.0:
+        t = math.tanh(v / 1e-3)
+        dfdv -= P[K_FC] * (1.0 - t * t) / 1e-3 + P[K_BC]
+    dfdx = 0.0
+    if x < 0.0 or x > P[K_STROKE]:
+        dfdx = -P[K_ES_K]
+        dfdv -= P[K_ES_D]
+    inertia = P[K_LI] + P[K_LM] * P[K_LL] * P[K_LL]
+    J[5, 2] = P[K_AC] * dxdth / inertia
+    J[5, 3] = -P[K_AR] * dxdth / inertia
+    dfdth = dfdx * dxdth + dfdv * d2x * om
+    J[5, 4] = (dfdth * dxdth + f * d2x - P[K_LM] * P[K_G] * P[K_LL] * math.cos(th)) / inertia
+    J[5, 5] = (dfdv * dxdth * dxdth - P[K_LD]) / inertia
+
+
+@njit(cache=True)
+def _lu(A, piv):
+    """In-place LU factorisation with partial pivoting; False if singular."""
+    nn = A.shape[0]
+    for k in range(nn):
+        m = k
+        for i in range(k + 1, nn):
+            if abs(A[i, k]) > abs(A[m, k]):
+                m = i
+        piv[k] = m
+        if A[m, k] == 0.0:
+            return False
+        if m != k:
+            for j in range(nn):
+                A[k, j], A[m, j] = A[m, j], A[k, j]
+        for i in range(k + 1, nn):
+            A[i, k] /= A[k, k]
+            for j in range(k + 1, nn):
+                A[i, j] -= A[i, k] * A[k, j]
+    return True
+
+
+@njit(cache=True)
+def _lu_solve(A, piv, b):
+    """Solve with the factors of :func:`_lu`, ``b`` overwritten."""
+    nn = A.shape[0]
+    for k in range(nn):
+        m = piv[k]
+        if m != k:
+            b[k], b[m] = b[m], b[k]
+    for i in range(nn):
+        for j in range(i):
+            b[i] -= A[i, j] * b[j]
+    for i in range(nn - 1, -1, -1):
+        for j in range(i + 1, nn):
+            b[i] -= A[i, j] * b[j]
+        b[i] /= A[i, i]
+
+
+@njit(cache=True)
+def _iteration_matrix(P, g, w, y, n, ua, ub, mode, fl, dh, A, piv):
+    """A = I - dh J(w), factorised; False if singular."""
+    _jacobian(P, g, w, y, n, ua, ub, mode, fl, A)
+    for i in range(NW):
+        for j in range(NW):
+            A[i, j] = -dh * A[i, j]
+        A[i, i] += 1.0
+    return _lu(A, piv)
+
+
+@njit(cache=True)
+def _newton(P, g, c, w, y, n, ua, ub, mode, dh, A, piv, fl, f, r):
+    """Solve w = c + dh f(w) from the guess ``w`` (in place).  The
+    iteration matrix ``A`` is refreshed at the iterate when convergence is
+    slow.  On success ``w`` is set to exactly c + dh f(w_last), so the state
+    and the flows left in ``fl`` agree to the last bit.  False on failure."""
+    prev = np.inf
+    floor = 0.5 * (P[K_PFLOOR] - P_ATM)
+    for it in range(NEWTON_MAX):
+        for i in range(4):
+            if w[i] < floor:
+                w[i] = floor          # keep iterates above vacuum (air law)
+        _rhs(P, g, w, y, n, ua, ub, mode, fl, f)
+        for i in range(NW):
+            r[i] = c[i] + dh * f[i] - w[i]
+        _lu_solve(A, piv, r)
+        big = 0.0
+        for i in range(NW):
+            q = abs(r[i]) / NEWTON_TOL[i]
+            if not q < 1e300:
+                return False
+            big = max(big, q)
+        if big < 1.0:
+            for i in range(NW):
+                w[i] = c[i] + dh * f[i]
+            return True
+        for i in range(NW):
+            w[i] += r[i]
+        if big > 0.25 * prev and it < NEWTON_MAX - 1:
+            if not _iteration_matrix(P, g, w, y, n, ua, ub, mode, fl, dh, A, piv):
+                return False
+        prev = big
+    return False
+
+
+@njit(cache=True)
+def _phis(x):
+    """phi1 = (1-e^-x)/x, psi = (x-1+e^-x)/x^2, chi = (x^2/2-x+1-e^-x)/x^3
+    (series below 0.01), for the poppet's closed-form motion."""
+    if x < 1e-2:
+        p1 = 1.0 - x / 2.0 + x * x / 6.0 - x ** 3 / 24.0 + x ** 4 / 120.0 - x ** 5 / 720.0
+        ps = 0.5 - x / 6.0 + x * x / 24.0 - x ** 3 / 120.0 + x ** 4 / 720.0 - x ** 5 / 5040.0
+        ch = 1.0 / 6.0 - x / 24.0 + x * x / 120.0 - x ** 3 / 720.0 + x ** 4 / 5040.0
+        return p1, ps, ch
+    em = math.expm1(-x)
+    return -em / x, (x + em) / (x * x), (0.5 * x * x - x - em) / (x * x * x)
+
+
+@njit(cache=True)
+def _slide(y, yd, a, c, m, k, tau):
+    """Sliding motion m yd' = a + c t - m k yd from (y, yd) after ``tau``:
+    returns (y, yd) in closed form."""
+    p1, ps, ch = _phis(k * tau)
+    e = math.exp(-k * tau)
+    yd1 = yd * e + a / m * tau * p1 + c / m * tau * tau * ps
+    y1 = y + yd * tau * p1 + a / m * tau * tau * ps + c / m * tau ** 3 * ch
+    return y1, yd1
+
+
+@njit(cache=True)
+def _first_event(y, yd, a, c, m, k, tau_max, s, seat):
+    """Earliest time in (0, tau_max] at which a poppet sliding in direction
+    ``s`` stops (velocity zero) or reaches ``seat``: (time, kind) with kind 0
+    none, 1 stop, 2 seat.  The velocity has at most two zeros (its
+    derivative is monotone), so 8 samples then bisection locate the first."""
+    lo, kind, hi = 0.0, 0, tau_max
+    for j in range(1, 9):
+        tj = tau_max * j / 8.0
+        yj, ydj = _slide(y, yd, a, c, m, k, tj)
+        if ydj * s <= 0.0:
+            kind, hi = 1, tj
+            break
+        if (yj - seat) * s >= 0.0:
+            kind, hi = 2, tj
+            break
+        lo = tj
+    if kind == 0:
+        return tau_max, 0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        yj, ydj = _slide(y, yd, a, c, m, k, mid)
+        if ydj * s <= 0.0 or (yj - seat) * s >= 0.0:
+            hi = mid
+        else:
+            lo = mid
+    yj, ydj = _slide(y, yd, a, c, m, k, hi)
+    return hi, (2 if (yj - seat) * s >= 0.0 else 1)
+
+
+@njit(cache=True)
+def _breakaway(y, f, c, fs0, lx, tau_max):
+    """A resting poppet under the force f + c t: (time, direction) at which
+    it starts to slide within tau_max (zero-band Karnopp), or (tau_max, 0)."""
+    if f > fs0 and y < lx:
+        return 0.0, 1.0
+    if f < -fs0 and y > 0.0:
+        return 0.0, -1.0
+    if c > 0.0 and y < lx and f + c * tau_max > fs0:
+        return (fs0 - f) / c, 1.0
+    if c < 0.0 and y > 0.0 and f + c * tau_max < -fs0:
+        return (-fs0 - f) / c, -1.0
+    return tau_max, 0.0
+
+
+@njit(cache=True)
+def _poppet_exact(P, y, yd, f0, f1, h):
+    """The poppet over a sub-step h under a pressure force varying linearly
+    from f0 to f1: closed-form motion between events (stop, break-away,
+    seat arrival, all located inside the step); exact zero-band Karnopp
+    friction and inelastic seats.  Returns (y, yd)."""
+    lx, m, b, fs0 = P[K_LX], P[K_PM], P[K_PB], P[K_FS0]
+    k = b / m
+    c = (f1 - f0) / h
+    t = 0.0
+    for _ in range(16):
+        if t >= h:
+            break
+        f = f0 + c * t
+        if yd == 0.0:
+            tb, s = _breakaway(y, f, c, fs0, lx, h - t)
+            if s == 0.0:
+                return y, 0.0
+            t += tb
+            f = f0 + c * t
+        else:
+            s = 1.0 if yd > 0.0 else -1.0
+        seat = lx if s > 0.0 else 0.0
+        te, kind = _first_event(y, yd, f - s * fs0, c, m, k, h - t, s, seat)
+        y, yd = _slide(y, yd, f - s * fs0, c, m, k, te)
+        t += te
+        if kind == 2:
+            y, yd = seat, 0.0
+        elif kind == 1:
+            yd = 0.0
+    return min(max(y, 0.0), lx), yd
+
+
+@njit(cache=True)
+def _stage_inputs(u0, u1, s):
+    """(valve 1a, valve 1b) at the fraction s of the control step."""
+    return _input_at(u0, u1, 1, s, 0.0, 1.0), _input_at(u0, u1, 2, s, 0.0, 1.0)
+
+
+@njit(cache=True)
+def _trbdf2(P, g, w0, y0, yd0, n, u0, u1, s0, s1, h, mode, ws, fl3, books):
+    """One TR-BDF2 sub-step over the fractions [s0, s1] of the control step
+    (h seconds) from (w0, poppet y0, yd0, pump speed n).  ``ws`` (3 x NW)
+    returns the stage states, ``fl3`` (3 x NFLOW) the stage flows,
+    ``books`` the sub-step's booked volumes.  Returns (ok, y, yd, n_end)."""
+    nlim, taum = P[K_NLIM], P[K_TAUM]
+    sg = s0 + TB_GAMMA * (s1 - s0)
+    n0, ng = _pump_speed(n, u0, u1, s0, sg, TB_GAMMA * h, nlim, taum)
+    n0, n1 = _pump_speed(n, u0, u1, s0, s1, h, nlim, taum)
+    ua0, ub0 = _stage_inputs(u0, u1, s0)
+    uag, ubg = _stage_inputs(u0, u1, sg)
+    ua1, ub1 = _stage_inputs(u0, u1, s1)
+    f0p = (w0[1] - w0[0]) * P[K_AP]
+    # poppet predicted under the start force, for the port areas of the stages
+    yg, _ = _poppet_exact(P, y0, yd0, f0p, f0p, TB_GAMMA * h)
+    y1, _ = _poppet_exact(P, y0, yd0, f0p, f0p, h)
+    A = np.empty((NW, NW))
+    piv = np.empty(NW, dtype=np.int64)
+    f0, fg, f, r, c = np.empty(NW), np.empty(NW), np.empty(NW), np.empty(NW), np.empty(NW)
+    x0 = _rhs(P, g, w0, y0, n0, ua0, ub0, mode, fl3[0], f0)
+    dh = TB_D * h
+    if not _iteration_matrix(P, g, w0, y0, n0, ua0, ub0, mode, fl3[1], dh, A, piv):
+        return False, y0, yd0, n
+    wg, w1 = ws[1], ws[2]
+    for i in range(NW):
+        c[i] = w0[i] + dh * f0[i]
+        wg[i] = w0[i]
+    if not _newton(P, g, c, wg, yg, ng, uag, ubg, mode, dh, A, piv, fl3[1], fg, r):
+        return False, y0, yd0, n
+    for i in range(NW):
+        c[i] = w0[i] + TB_W * h * (f0[i] + fg[i])
+        w1[i] = wg[i] + (wg[i] - w0[i]) * (1.0 - TB_GAMMA) / TB_GAMMA
+    if not _newton(P, g, c, w1, y1, n1, ua1, ub1, mode, dh, A, piv, fl3[2], f, r):
+        return False, y0, yd0, n
+    for k in range(NFLOW):
+        books[k] = h * (TB_W * (fl3[0, k] + fl3[1, k]) + TB_D * fl3[2, k])
+    p0 = w0[:4].copy()
+    p1 = w1[:4]
+    _floor_and_books(P, books, p0, p1, x0)
+    f1p = (w1[1] - w1[0]) * P[K_AP]
+    y, yd = _poppet_exact(P, y0, yd0, f0p, f1p, h)
+    return True, y, yd, n1
+
+
+@njit(cache=True)
+def _advance_implicit(z, u0, u1, P, g, dt, max_h, mode, acc):
+    """The implicit scheme: equal sub-steps of at most ``max_h``; a sub-step
+    whose Newton iteration fails is halved (and the step grows back after
+    successes).  Returns the number of sub-steps taken."""
+    nsub = int(math.ceil(dt / max_h - 1e-9))
+    if nsub < 1:
+        nsub = 1
+    h_nom = dt / nsub
+    w0 = np.empty(NW)
+    for i in range(NW):
+        w0[i] = z[Z_PA + i] if i < 4 else (z[Z_TH] if i == 4 else z[Z_OM])
+    ws = np.empty((3, NW))
+    fl3 = np.empty((3, NFLOW))
+    books = np.zeros(NACC)
+    y, yd, n = z[Z_Y], z[Z_YD], z[Z_N]
+    t, h, taken = 0.0, h_nom, 0
+    while t < dt * (1.0 - 1e-12):
+        h = min(h, dt - t)
+        books[:] = 0.0
+        ok, y1, yd1, n1 = _trbdf2(P, g, w0, y, yd, n, u0, u1, t / dt, (t + h) / dt, h,
+                                  mode, ws, fl3, books)
+        if not ok:
+            if h < 1e-4 * h_nom:
+                raise RuntimeError("circuit: the implicit sub-step failed to converge")
+            h *= 0.5
+            continue
+        for k in range(NACC):
+            acc[k] += books[k]
+        w0[:] = ws[2]
+        y, yd, n = y1, yd1, n1
+        t += h
+        taken += 1
+        h = min(2.0 * h, h_nom)
+    z[Z_PA:Z_PR + 1] = w0[:4]
+    z[Z_TH], z[Z_OM] = w0[4], w0[5]
+    z[Z_Y], z[Z_YD], z[Z_N] = y, yd, n
+    return taken
+
+
+@njit(cache=True)
 def advance(z, u0, u1, P, g, dt, max_h, mode, acc):
     """Advance the circuit state ``z`` in place by ``dt`` seconds.
 
     ``u0``/``u1``: inputs (pump speed command rpm, valve 1a, valve 1b) at the
     start and end of the step, interpolated linearly (pass the same array
     twice for a zero-order hold).  ``acc``: flow accumulators (``ACC_*``),
-    incremented.  Returns the number of sub-steps taken.
+    incremented.  The scheme is the model's ``integration.implicit_substep``:
+    0 the explicit one with sub-steps of ``max_h``, > 0 the implicit one
+    with sub-steps of at most that (docs/circuit.md, "Integrators").
+    Returns the number of sub-steps taken.
     """
-    nsub = int(math.ceil(dt / max_h - 1e-9))
-    if nsub < 1:
-        nsub = 1
-    h = dt / nsub
-    fl1 = np.empty(13)
-    fl2 = np.empty(13)
-    nlim = P[K_NLIM]
-    taum = P[K_TAUM]
-    floor = P[K_PFLOOR]
-    kb, air = P[K_BULK], P[K_AIR]
-    ac, ar = P[K_AC], P[K_AR]
-    pa, pb, pc, pr = z[0], z[1], z[2], z[3]
-    y, yd, n, th, om = z[4], z[5], z[6], z[7], z[8]
-    for i in range(nsub):
-        s0 = i / nsub
-        s1 = (i + 1) / nsub
-        ncmd1 = _clip(u0[0] + (u1[0] - u0[0]) * s1, -nlim, nlim)
-        ua0 = _clip(u0[1] + (u1[1] - u0[1]) * s0, 0.0, 1.0)
-        ub0 = _clip(u0[2] + (u1[2] - u0[2]) * s0, 0.0, 1.0)
-        ua1 = _clip(u0[1] + (u1[1] - u0[1]) * s1, 0.0, 1.0)
-        ub1 = _clip(u0[2] + (u1[2] - u0[2]) * s1, 0.0, 1.0)
-        # pump speed over the sub-step
-        n0 = n
-        if taum > 0.0:
-            ncmd0 = _clip(u0[0] + (u1[0] - u0[0]) * s0, -nlim, nlim)
-            # exact for a command ramping linearly over the sub-step
-            e = math.exp(-h / taum)
-            slope = (ncmd1 - ncmd0) / h
-            n1 = ncmd1 - slope * taum + (n0 - ncmd0 + slope * taum) * e
-        else:
-            n0 = _clip(u0[0] + (u1[0] - u0[0]) * s0, -nlim, nlim)
-            n1 = ncmd1
-        # Heun stage 1
-        dpa1, dpb1, dpc1, dpr1, dom1, xa = _derivs(P, g, pa, pb, pc, pr, y, n0, th, om,
-                                               ua0, ub0, mode, fl1)
-        pa_s = max(pa + h * dpa1, floor)
-        pb_s = max(pb + h * dpb1, floor)
-        pc_s = max(pc + h * dpc1, floor)
-        pr_s = max(pr + h * dpr1, floor)
-        th_s = th + h * om
-        om_s = om + h * dom1
-        # Heun stage 2
-        dpa2, dpb2, dpc2, dpr2, dom2, _ = _derivs(P, g, pa_s, pb_s, pc_s, pr_s, y, n1,
-                                               th_s, om_s, ua1, ub1, mode, fl2)
-        vc_0 = P[K_VC0] + ac * xa
-        vr_0 = P[K_VR0] + ar * (P[K_STROKE] - xa)
-        ka0 = bulk_modulus_eff(pa, kb, air)
-        kb0 = bulk_modulus_eff(pb, kb, air)
-        kc0 = bulk_modulus_eff(pc, kb, air)
-        kr0 = bulk_modulus_eff(pr, kb, air)
-        npa = pa + 0.5 * h * (dpa1 + dpa2)
-        npb = pb + 0.5 * h * (dpb1 + dpb2)
-        npc = pc + 0.5 * h * (dpc1 + dpc2)
-        npr = pr + 0.5 * h * (dpr1 + dpr2)
-        th_new = th + 0.5 * h * (om + om_s)
-        om_new = om + 0.5 * h * (dom1 + dom2)
-        for k in range(13):
-            acc[k] += 0.5 * h * (fl1[k] + fl2[k])
-        # cavitation floor: project, book the created volume
-        if npa < floor:
-            acc[13] += (floor - npa) * P[K_VA] / ka0
-            npa = floor
-        if npb < floor:
-            acc[14] += (floor - npb) * P[K_VB] / kb0
-            npb = floor
-        if npc < floor:
-            acc[15] += (floor - npc) * vc_0 / kc0
-            npc = floor
-        if npr < floor:
-            acc[16] += (floor - npr) * vr_0 / kr0
-            npr = floor
-        acc[17] += (npa - pa) * P[K_VA] / ka0
-        acc[18] += (npb - pb) * P[K_VB] / kb0
-        acc[19] += (npc - pc) * vc_0 / kc0
-        acc[20] += (npr - pr) * vr_0 / kr0
-        # poppet with the pressures at the start of the sub-step
-        y, yd = _poppet(P, y, yd, pa, pb, h)
-        pa, pb, pc, pr = npa, npb, npc, npr
-        n = n1
-        if mode == MECH_BENCH:
-            th, om = th_new, om_new
-        else:
-            th = th + h * om
-    z[0], z[1], z[2], z[3] = pa, pb, pc, pr
-    z[4], z[5], z[6], z[7], z[8] = y, yd, n, th, om
-    return nsub
+    if P[K_HIMP] > 0.0:
+        return _advance_implicit(z, u0, u1, P, g, dt, P[K_HIMP], mode, acc)
+    return _advance_explicit(z, u0, u1, P, g, dt, max_h, mode, acc)
 
 
 @dataclass

@@ -252,6 +252,9 @@ class Integration:
     control_period: float = q(1e-3, "s", 0, lo_open=True, doc="plant step dt default")
     max_substep: float = q(2.5e-5, "s", 0, 1e-4, lo_open=True,
                            doc="internal explicit sub-step (Heun stability limit ~36 us)")
+    implicit_substep: float = q(0.0, "s", 0, 1e-2,
+                                doc="0: the explicit scheme (reference); > 0: the implicit "
+                                    "TR-BDF2 scheme with sub-steps of at most this")
 
 
 SECTIONS: dict[str, type] = {
