@@ -583,11 +583,12 @@ def _newton(P, g, c, w, y, n, ua, ub, mode, dh, A, piv, fl, f, r):
     slow.  On success ``w`` is set to exactly c + dh f(w_last), so the state
     and the flows left in ``fl`` agree to the last bit.  False on failure."""
     prev = np.inf
-    floor = 0.5 * (P[K_PFLOOR] - P_ATM)
+    vac = 0.5 * (P[K_PFLOOR] - P_ATM)
     for it in range(NEWTON_MAX):
-        for i in range(4):
-            if w[i] < floor:
-                w[i] = floor          # keep iterates above vacuum (air law)
+        if P[K_AIR] > 0.0:
+            for i in range(4):
+                if w[i] < vac:
+                    w[i] = vac        # keep iterates off vacuum (the air law's pole)
         _rhs(P, g, w, y, n, ua, ub, mode, fl, f)
         for i in range(NW):
             r[i] = c[i] + dh * f[i] - w[i]
@@ -685,11 +686,12 @@ def _poppet_exact(P, y, yd, f0, f1, h):
     """The poppet over a sub-step h under a pressure force varying linearly
     from f0 to f1: closed-form motion between events (stop, break-away,
     seat arrival, all located inside the step); exact zero-band Karnopp
-    friction and inelastic seats.  Returns (y, yd)."""
+    friction and inelastic seats.  Returns (y, yd, t_seat): t_seat the
+    first time after 0 at which it arrives on or leaves a seat (h if none)."""
     lx, m, b, fs0 = P[K_LX], P[K_PM], P[K_PB], P[K_FS0]
     k = b / m
     c = (f1 - f0) / h
-    t = 0.0
+    t, t_seat = 0.0, h
     for _ in range(16):
         if t >= h:
             break
@@ -697,8 +699,10 @@ def _poppet_exact(P, y, yd, f0, f1, h):
         if yd == 0.0:
             tb, s = _breakaway(y, f, c, fs0, lx, h - t)
             if s == 0.0:
-                return y, 0.0
+                break
             t += tb
+            if t > 0.0 and (y == 0.0 or y == lx):
+                t_seat = min(t_seat, t)
             f = f0 + c * t
         else:
             s = 1.0 if yd > 0.0 else -1.0
@@ -708,9 +712,24 @@ def _poppet_exact(P, y, yd, f0, f1, h):
         t += te
         if kind == 2:
             y, yd = seat, 0.0
+            t_seat = min(t_seat, t)
         elif kind == 1:
             yd = 0.0
-    return min(max(y, 0.0), lx), yd
+    return min(max(y, 0.0), lx), yd, t_seat
+
+
+@njit(cache=True)
+def _event_cut(P, g, w0, y, yd, n0, ua0, ub0, mode, fl, f, h):
+    """The sub-step shortened to end where the poppet is predicted to arrive
+    on or leave a seat (the port areas have a kink there): the force
+    (p_B - p_A) A_p extrapolated linearly from its rate at the start."""
+    _rhs(P, g, w0, y, n0, ua0, ub0, mode, fl, f)
+    fp = (w0[1] - w0[0]) * P[K_AP]
+    fp1 = fp + (f[1] - f[0]) * P[K_AP] * h
+    _, _, t_seat = _poppet_exact(P, y, yd, fp, fp1, h)
+    if t_seat < h and t_seat > 1e-3 * h:
+        return t_seat
+    return h
 
 
 @njit(cache=True)
@@ -721,10 +740,12 @@ def _stage_inputs(u0, u1, s):
 
 @njit(cache=True)
 def _trbdf2(P, g, w0, y0, yd0, n, u0, u1, s0, s1, h, mode, ws, fl3, books):
-    """One TR-BDF2 sub-step over the fractions [s0, s1] of the control step
-    (h seconds) from (w0, poppet y0, yd0, pump speed n).  ``ws`` (3 x NW)
-    returns the stage states, ``fl3`` (3 x NFLOW) the stage flows,
-    ``books`` the sub-step's booked volumes.  Returns (ok, y, yd, n_end)."""
+    """One TR-BDF2 sub-step of pressures and joint over the fractions
+    [s0, s1] of the control step (h seconds) from (w0, poppet y0, yd0, pump
+    speed n); the port areas follow the poppet predicted under the start
+    force.  ``ws`` (3 x NW) returns the stage states (end state unprojected),
+    ``fl3`` (3 x NFLOW) the stage flows, ``books`` their volumes.
+    Returns (ok, pump speed at the end)."""
     nlim, taum = P[K_NLIM], P[K_TAUM]
     sg = s0 + TB_GAMMA * (s1 - s0)
     n0, ng = _pump_speed(n, u0, u1, s0, sg, TB_GAMMA * h, nlim, taum)
@@ -733,69 +754,96 @@ def _trbdf2(P, g, w0, y0, yd0, n, u0, u1, s0, s1, h, mode, ws, fl3, books):
     uag, ubg = _stage_inputs(u0, u1, sg)
     ua1, ub1 = _stage_inputs(u0, u1, s1)
     f0p = (w0[1] - w0[0]) * P[K_AP]
-    # poppet predicted under the start force, for the port areas of the stages
-    yg, _ = _poppet_exact(P, y0, yd0, f0p, f0p, TB_GAMMA * h)
-    y1, _ = _poppet_exact(P, y0, yd0, f0p, f0p, h)
+    yg, _, _ = _poppet_exact(P, y0, yd0, f0p, f0p, TB_GAMMA * h)
+    y1, _, _ = _poppet_exact(P, y0, yd0, f0p, f0p, h)
     A = np.empty((NW, NW))
     piv = np.empty(NW, dtype=np.int64)
     f0, fg, f, r, c = np.empty(NW), np.empty(NW), np.empty(NW), np.empty(NW), np.empty(NW)
-    x0 = _rhs(P, g, w0, y0, n0, ua0, ub0, mode, fl3[0], f0)
+    _rhs(P, g, w0, y0, n0, ua0, ub0, mode, fl3[0], f0)
     dh = TB_D * h
     if not _iteration_matrix(P, g, w0, y0, n0, ua0, ub0, mode, fl3[1], dh, A, piv):
-        return False, y0, yd0, n
+        return False, n
     wg, w1 = ws[1], ws[2]
     for i in range(NW):
         c[i] = w0[i] + dh * f0[i]
         wg[i] = w0[i]
     if not _newton(P, g, c, wg, yg, ng, uag, ubg, mode, dh, A, piv, fl3[1], fg, r):
-        return False, y0, yd0, n
+        return False, n
     for i in range(NW):
         c[i] = w0[i] + TB_W * h * (f0[i] + fg[i])
         w1[i] = wg[i] + (wg[i] - w0[i]) * (1.0 - TB_GAMMA) / TB_GAMMA
     if not _newton(P, g, c, w1, y1, n1, ua1, ub1, mode, dh, A, piv, fl3[2], f, r):
-        return False, y0, yd0, n
+        return False, n
     for k in range(NFLOW):
         books[k] = h * (TB_W * (fl3[0, k] + fl3[1, k]) + TB_D * fl3[2, k])
-    p0 = w0[:4].copy()
-    p1 = w1[:4]
-    _floor_and_books(P, books, p0, p1, x0)
+    return True, n1
+
+
+@njit(cache=True)
+def _floor_cut(P, w0, w1, h):
+    """Where a node that starts above the floor ends below it: the time its
+    pressure, interpolated linearly, reaches the floor (h if none)."""
+    floor = P[K_PFLOOR]
+    t = h
+    for i in range(4):
+        if w0[i] > floor + 10.0 and w1[i] < floor:
+            t = min(t, h * (w0[i] - floor) / (w0[i] - w1[i]))
+    return t
+
+
+@njit(cache=True)
+def _finish_substep(P, g, books, w0, w1, y0, yd0, h):
+    """Floor projection, compression books and the poppet over the
+    sub-step under the force interpolated between start and end pressures."""
+    x0 = kinematics(g, w0[4])[0]
+    _floor_and_books(P, books, w0[:4].copy(), w1[:4], x0)
+    f0p = (w0[1] - w0[0]) * P[K_AP]
     f1p = (w1[1] - w1[0]) * P[K_AP]
-    y, yd = _poppet_exact(P, y0, yd0, f0p, f1p, h)
-    return True, y, yd, n1
+    y, yd, _ = _poppet_exact(P, y0, yd0, f0p, f1p, h)
+    return y, yd
 
 
 @njit(cache=True)
 def _advance_implicit(z, u0, u1, P, g, dt, max_h, mode, acc):
-    """The implicit scheme: equal sub-steps of at most ``max_h``; a sub-step
-    whose Newton iteration fails is halved (and the step grows back after
-    successes).  Returns the number of sub-steps taken."""
-    nsub = int(math.ceil(dt / max_h - 1e-9))
-    if nsub < 1:
-        nsub = 1
+    """The implicit scheme: sub-steps of at most ``max_h``, cut where the
+    poppet is predicted to reach or leave a seat and where a node reaches
+    the floor; a sub-step whose Newton iteration fails is halved (and grows
+    back after successes).  Returns the number of sub-steps taken."""
+    nsub = max(1, int(math.ceil(dt / max_h - 1e-9)))
     h_nom = dt / nsub
     w0 = np.empty(NW)
-    for i in range(NW):
-        w0[i] = z[Z_PA + i] if i < 4 else (z[Z_TH] if i == 4 else z[Z_OM])
-    ws = np.empty((3, NW))
-    fl3 = np.empty((3, NFLOW))
+    w0[:4] = z[Z_PA:Z_PR + 1]
+    w0[4], w0[5] = z[Z_TH], z[Z_OM]
+    ws, fl3 = np.empty((3, NW)), np.empty((3, NFLOW))
     books = np.zeros(NACC)
+    fl, f = np.empty(NFLOW), np.empty(NW)
+    nlim, taum = P[K_NLIM], P[K_TAUM]
     y, yd, n = z[Z_Y], z[Z_YD], z[Z_N]
     t, h, taken = 0.0, h_nom, 0
     while t < dt * (1.0 - 1e-12):
         h = min(h, dt - t)
-        books[:] = 0.0
-        ok, y1, yd1, n1 = _trbdf2(P, g, w0, y, yd, n, u0, u1, t / dt, (t + h) / dt, h,
-                                  mode, ws, fl3, books)
+        n0 = n if taum > 0.0 else _input_at(u0, u1, 0, t / dt, -nlim, nlim)
+        ua0, ub0 = _stage_inputs(u0, u1, t / dt)
+        hs = _event_cut(P, g, w0, y, yd, n0, ua0, ub0, mode, fl, f, h)
+        for _ in range(4):
+            books[:] = 0.0
+            ok, n1 = _trbdf2(P, g, w0, y, yd, n, u0, u1, t / dt, (t + hs) / dt, hs,
+                             mode, ws, fl3, books)
+            tc = _floor_cut(P, w0, ws[2], hs) if ok else hs
+            if tc >= 0.999 * hs or tc < 1e-3 * h_nom:
+                break
+            hs = tc
         if not ok:
             if h < 1e-4 * h_nom:
                 raise RuntimeError("circuit: the implicit sub-step failed to converge")
             h *= 0.5
             continue
+        y, yd = _finish_substep(P, g, books, w0, ws[2], y, yd, hs)
         for k in range(NACC):
             acc[k] += books[k]
         w0[:] = ws[2]
-        y, yd, n = y1, yd1, n1
-        t += h
+        n = n1
+        t += hs
         taken += 1
         h = min(2.0 * h, h_nom)
     z[Z_PA:Z_PR + 1] = w0[:4]
