@@ -26,7 +26,7 @@ from pathlib import Path
 from .errors import UserError
 from .runlog import json_text
 
-__all__ = ["OneLineParser", "seed", "count", "number", "json_text", "print_json",
+__all__ = ["OneLineParser", "add_integrator_argument", "apply_integrator", "seed", "count", "number", "json_text", "print_json",
            "Progress", "reject_unused", "check_output", "check_suffix", "check_not_inputs",
            "SEED_MAX"]
 
@@ -240,3 +240,20 @@ def check_not_inputs(outputs: dict[str, object], inputs: dict[str, object]) -> N
         for ko2, o2 in outs[i + 1:]:
             if _same(o, o2):
                 raise UserError(f"{ko} and {ko2} name the same file {o}")
+
+
+def add_integrator_argument(p) -> None:
+    """``--integrator explicit|implicit`` (docs/circuit.md, "Integrators")."""
+    p.add_argument("--integrator", choices=["explicit", "implicit"],
+                   help="the circuit's integrator: explicit (Heun, 25 us sub-steps, the "
+                        "reference) or implicit (TR-BDF2, 1 ms); default: the model file's "
+                        "integration.implicit_substep_s (0: explicit)")
+
+
+def apply_integrator(model, args):
+    """``model`` with the integrator ``--integrator`` names (unchanged without it)."""
+    name = getattr(args, "integrator", None)
+    if name is None:
+        return model
+    from .circuit import with_integrator
+    return with_integrator(model, name)

@@ -7,7 +7,8 @@ import sys
 import numpy as np
 
 from .bench import poppet_switches, simulate, static_state, valves_closed_inputs
-from .cliargs import Progress, count, number, print_json, seed
+from .cliargs import (Progress, add_integrator_argument, apply_integrator, count, number,
+                      print_json, seed)
 from .dataset import write_dataset
 from .params import load_model
 
@@ -17,7 +18,7 @@ HELP = "run a reference-bench experiment"
 def _valves_closed(args) -> int:
     """The paper's Fig. 7 test: valves 1a/1b closed, pump speed a sine with
     rising amplitude and frequency; prints poppet switch times and peaks."""
-    model = load_model(args.model)
+    model = apply_integrator(load_model(args.model), args)
     t, u = valves_closed_inputs(duration=args.duration)
     tr = simulate(model, t, u, static_state(model))
     n = u[:, 0]
@@ -99,8 +100,9 @@ def _record(args, runlog, case: str, controller: str | None = None) -> None:
 
 
 def _models(args):
-    model = load_model(args.model)
-    ctrl_model = load_model(args.controller_model) if args.controller_model else model
+    base = load_model(args.model)
+    model = apply_integrator(base, args)
+    ctrl_model = load_model(args.controller_model) if args.controller_model else base
     from .controllers import load_controller_params
     return model, ctrl_model, load_controller_params(args.controller_params)
 
@@ -306,6 +308,7 @@ def add_arguments(p):
     p.add_argument("--out", metavar="DATA.csv",
                    help="write the run's signals as a dataset (CSV + JSON sidecar)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
+    add_integrator_argument(p)
     p.add_argument("--plot", metavar="FILE.png|DIR",
                    help="tracking cases: figure (angle, error, pump, poppet; pressure mode "
                         "shaded) of every controller; with all: a directory of "

@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .cliargs import check_not_inputs, check_output, number, print_json
+from .cliargs import (add_integrator_argument, apply_integrator, check_not_inputs,
+                      check_output, number, print_json)
 from .dataset import read_dataset, sidecar_path, write_dataset
 from .params import load_model
 from .replay import SETTLE_S, replay, simulated_columns
@@ -28,6 +29,7 @@ def add_arguments(p):
                    help=f"settle time before the run, 0..60 s (default {SETTLE_S})")
     p.add_argument("--json", action="store_true",
                    help="print the summary (samples, duration, RMS residuals) as JSON")
+    add_integrator_argument(p)
 
 
 def run(args) -> int:
@@ -35,7 +37,7 @@ def run(args) -> int:
                                            "DATA sidecar": sidecar_path(Path(args.data)),
                                            "--model": args.model})
     check_output("--out", args.out)
-    model = load_model(args.model)
+    model = apply_integrator(load_model(args.model), args)
     ds = read_dataset(args.data, model)
     tr = replay(ds, model, args.settle)
     cols = simulated_columns(ds, tr, model)

@@ -259,3 +259,84 @@ def test_pressure_floor_is_held():
     assert tr.p_a.min() >= floor and tr.p_b.min() >= floor
     assert np.isclose(tr.p_a.min(), floor)       # the floor was reached (cavitation)
     assert acc(tr, "cav_a") > 0 and acc(tr, "cav_b") > 0
+
+
+# --------------------------------------------------------- implicit scheme
+@pytest.mark.parametrize("effects", [{}, {"entrained_air": 0.01, "pump_leakage": 1e-12,
+                                         "internal_leakage": 2e-12,
+                                         "cylinder_friction_coulomb": 40.0,
+                                         "cylinder_friction_viscous": 300.0}])
+def test_implicit_jacobian_against_finite_differences(effects):
+    """The implicit scheme's analytic Jacobian of (p_A, p_B, p_C, p_R, theta,
+    omega)' against central differences of the kernel's own derivatives, at
+    random states (orifices near and far from dp_cr, reliefs open, the
+    poppet mid-stroke, valves part open).  Achieved: 6e-8 of each column's
+    largest entry (the FD's own error); limit about 1e-4."""
+    from hydrobiped.circuit import NFLOW, NW, _jacobian, _rhs
+    m = M.replace(effects=effects)
+    c = Circuit(m)
+    rng = np.random.default_rng(3)
+    fl, f1, f2 = np.empty(NFLOW), np.empty(NW), np.empty(NW)
+    J = np.empty((NW, NW))
+    scale = np.array([1e3, 1e3, 1e3, 1e3, 1e-4, 1e-3])  # FD steps: Pa, rad, rad/s
+    for trial in range(20):
+        w = np.array([*rng.uniform(-5e4, 2.3e7, 4), rng.uniform(-0.9, 0.7), rng.uniform(-3, 3)])
+        if trial % 3 == 0:
+            w[1] = w[0] + rng.uniform(-3e3, 3e3)     # an orifice near dp -> 0
+            w[3] = w[0] + rng.uniform(-3e3, 3e3)
+        y, n, ua, ub = rng.uniform(0, LX), rng.uniform(-3000, 3000), rng.uniform(), rng.uniform()
+        _jacobian(c.P, c.g, w, y, n, ua, ub, 0, fl, J)
+        for j in range(NW):
+            e = np.zeros(NW)
+            e[j] = scale[j] * (1e-3 if j < 4 and abs(w[1] - w[0]) < 5e3 else 1.0)
+            _rhs(c.P, c.g, w + e, y, n, ua, ub, 0, fl, f1)
+            _rhs(c.P, c.g, w - e, y, n, ua, ub, 0, fl, f2)
+            fd = (f1 - f2) / (2 * e[j])
+            tol = 1e-4 * (np.abs(fd) + np.abs(J[:, j]).max() * 1e-3 + 1e-30)
+            assert np.all(np.abs(J[:, j] - fd) <= tol + 1e-4 * np.abs(fd).max()), (trial, j)
+
+
+def _poppet_fine(P, y, yd, f0, f1, h, nsub=200000):
+    """The explicit kernel's own semi-implicit poppet step at h / nsub (its
+    error halves with the step) under the linearly varying force."""
+    from hydrobiped.circuit import K_AP, _poppet
+    ap = P[K_AP]
+    for i in range(nsub):
+        f = f0 + (f1 - f0) * (i + 0.5) / nsub
+        y, yd = _poppet(P, y, yd, 0.0, f / ap, h / nsub)
+    return y, yd
+
+
+@pytest.mark.parametrize("y0,yd0,f0,f1", [
+    (0.0, 0.0, 0.0, 30.0),          # breaks away inside the step
+    (1e-3, 0.02, 25.0, 25.0),       # slides, constant force
+    (1.9e-3, 0.05, 20.0, 10.0),     # arrives on seat B inside the step
+    (1e-3, 0.004, -30.0, -30.0),    # stops (Karnopp) then reverses
+    (1e-3, 0.0, 0.5, -0.5),         # stays stuck inside the friction band
+])
+def test_implicit_poppet_closed_form_against_fine_integration(y0, yd0, f0, f1):
+    """The closed-form poppet with located events over a 5 ms step against
+    200,000 sub-steps of the explicit kernel's poppet.  Achieved: 8e-11 m,
+    6e-9 m/s (the fine run's own first-order error); limits 1e-9 m, 1e-6 m/s (of a 2 mm stroke, ~50 mm/s)."""
+    from hydrobiped.circuit import _poppet_exact
+    P = Circuit(M).P
+    h = 5e-3
+    y, yd, _ = _poppet_exact(P, y0, yd0, f0, f1, h)
+    yr, ydr = _poppet_fine(P, y0, yd0, f0, f1, h)
+    assert y == pytest.approx(yr, abs=1e-9)
+    assert yd == pytest.approx(ydr, abs=1e-6)
+
+
+def test_implicit_takes_one_substep_per_control_step():
+    """The valves-closed sweep with the implicit scheme: one TR-BDF2 sub-step
+    per 1 ms step except where a poppet seat event or a floor contact cuts
+    it (measured: 12,047 sub-steps for 12,000 steps)."""
+    from hydrobiped.circuit import NACC, advance, with_integrator
+    m = with_integrator(M, "implicit")
+    c = Circuit(m)
+    t, u = valves_closed_inputs(duration=12.0)
+    z = static_state(m)
+    accs = np.zeros(NACC)
+    total = sum(advance(z, u[k - 1], u[k], c.P, c.g, 1e-3, c.max_h, 0, accs)
+                for k in range(1, t.size))
+    assert t.size - 1 <= total < 1.02 * (t.size - 1), total
