@@ -6,14 +6,18 @@ Measures, as medians over repeats in one run:
   (``bench.simulate``, compiled loop) and driven step by step from Python
   (how a controller drives it);
 * a baseline measured in the same run: one ``mujoco.mj_step`` of a small
-  pendulum model (1 ms), so ratios survive a noisy machine.
+  pendulum model (1 ms), so ratios survive a noisy machine;
+* each of the above (except mj_step) with both integrators, explicit (the
+  reference) and implicit (docs/circuit.md, "Integrators"), in the same run,
+  and the ratio implicit / explicit.
 
-    python scripts/bench_speed.py [--repeats 7]
+    python scripts/bench_speed.py [--repeats 7] [--json]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import statistics
 import time
 
@@ -21,7 +25,7 @@ import mujoco
 import numpy as np
 
 from hydrobiped.bench import simulate, valves_closed_inputs
-from hydrobiped.circuit import Circuit
+from hydrobiped.circuit import Circuit, with_integrator
 from hydrobiped.experiments import CASES, run_case
 from hydrobiped.params import load_model
 
@@ -40,26 +44,36 @@ def median_time(fn, repeats):
     return statistics.median(ts)
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--repeats", type=int, default=7)
-    ap.add_argument("--model", help="model file")
-    a = ap.parse_args()
-    model = load_model(a.model)
-    t, u = valves_closed_inputs(duration=12.0)
+def measure(model, repeats, t, u, n_steps, cmds):
+    """Medians (s) of the bench open loop, the stepped plant and the closed
+    loop sine-0.25 of each controller, for one model."""
     simulate(model, t[:10], u[:10])            # compile
-
     c = Circuit(model)
-    n_steps = 5000
-    cmds = 800.0 * np.sin(np.arange(n_steps) * 2e-3 * np.pi)
 
     def stepped():
         c.reset()
         for k in range(n_steps):
             c.step(cmds[k], 0.6, 0.6)
     stepped()
+    run_case("walking", "proposed", model=model)          # compile
+    closed = {name: median_time(lambda name=name: run_case("sine-0.25", name, model=model),
+                                repeats)
+              for name in ("baseline", "proposed", "improved")}
+    return {"sim": median_time(lambda: simulate(model, t, u), repeats),
+            "step": median_time(stepped, repeats), "closed": closed}
 
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--model", help="model file")
+    ap.add_argument("--json", action="store_true", help="print the figures as JSON")
+    a = ap.parse_args()
+    model = load_model(a.model)
+    t, u = valves_closed_inputs(duration=12.0)
+    n_steps = 5000
+    cmds = 800.0 * np.sin(np.arange(n_steps) * 2e-3 * np.pi)
     mm = mujoco.MjModel.from_xml_string(PENDULUM)
     md = mujoco.MjData(mm)
 
@@ -67,26 +81,41 @@ def main():
         for _ in range(n_steps):
             mujoco.mj_step(mm, md)
 
-    run_case("walking", "proposed", model=model)          # compile
-    closed = {name: median_time(lambda name=name: run_case("sine-0.25", name, model=model),
-                                a.repeats)
-              for name in ("baseline", "proposed", "improved")}
-    sim_wall = median_time(lambda: simulate(model, t, u), a.repeats)
-    step_wall = median_time(stepped, a.repeats)
+    res = {name: measure(with_integrator(model, name), a.repeats, t, u, n_steps, cmds)
+           for name in ("explicit", "implicit")}
     mj_wall = median_time(mj, a.repeats)
-    sub = int(np.ceil(model.integration.control_period / model.integration.max_substep))
-    print(f"reference circuit, control period {model.integration.control_period * 1e3:g} ms, "
-          f"{sub} sub-steps of {model.integration.max_substep * 1e6:g} us; medians of "
-          f"{a.repeats}")
-    print(f"  bench open-loop (compiled loop): {12.0 / sim_wall:8.1f} x real time")
-    print(f"  plant step from Python:          {step_wall / n_steps * 1e6:8.2f} us/step "
-          f"= {n_steps * 1e-3 / step_wall:6.1f} x real time")
     dur = CASES["sine-0.25"].duration
-    for name, w in closed.items():
-        print(f"  closed loop sine-0.25, {name:<9} {dur / w:8.1f} x real time "
-              f"({w / (dur * 1e3) * 1e6:.1f} us per 1 ms step incl. controller and logging)")
-    print(f"  baseline mj_step (pendulum):     {mj_wall / n_steps * 1e6:8.2f} us/step")
-    print(f"  ratio plant step / mj_step:      {step_wall / mj_wall:8.1f}")
+    out = {"repeats": a.repeats, "mj_step_us": mj_wall / n_steps * 1e6}
+    for name, r in res.items():
+        out[f"bench_open_loop_rtf_{name}"] = 12.0 / r["sim"]
+        out[f"plant_step_us_{name}"] = r["step"] / n_steps * 1e6
+        out[f"plant_step_over_mj_step_{name}"] = r["step"] / mj_wall
+        for c, w in r["closed"].items():
+            out[f"closed_loop_sine025_rtf_{c}_{name}"] = dur / w
+    out["bench_open_loop_rtf"] = out["bench_open_loop_rtf_explicit"]
+    out["bench_open_loop_ratio_implicit_over_explicit"] = res["explicit"]["sim"] / res["implicit"]["sim"]
+    out["plant_step_ratio_implicit_over_explicit"] = res["explicit"]["step"] / res["implicit"]["step"]
+    if a.json:
+        print(json.dumps(out, indent=1))
+        return
+    sub = int(np.ceil(model.integration.control_period / model.integration.max_substep))
+    print(f"reference circuit, control period {model.integration.control_period * 1e3:g} ms; "
+          f"explicit: {sub} sub-steps of {model.integration.max_substep * 1e6:g} us, implicit: "
+          f"TR-BDF2 sub-steps of <= 1 ms; medians of {a.repeats}")
+    for name in ("explicit", "implicit"):
+        print(f"  [{name}] bench open-loop (compiled loop): "
+              f"{out[f'bench_open_loop_rtf_{name}']:8.1f} x real time")
+        print(f"  [{name}] plant step from Python:          {out[f'plant_step_us_{name}']:8.2f} "
+              f"us/step = {1e3 / out[f'plant_step_us_{name}']:6.1f} x real time")
+        for c in ("baseline", "proposed", "improved"):
+            print(f"  [{name}] closed loop sine-0.25, {c:<9} "
+                  f"{out[f'closed_loop_sine025_rtf_{c}_{name}']:8.1f} x real time")
+    print(f"  baseline mj_step (pendulum):     {out['mj_step_us']:8.2f} us/step")
+    print(f"  ratio plant step / mj_step:      explicit {out['plant_step_over_mj_step_explicit']:.1f}, "
+          f"implicit {out['plant_step_over_mj_step_implicit']:.1f}")
+    print(f"  speed-up implicit / explicit:    bench open loop "
+          f"{out['bench_open_loop_ratio_implicit_over_explicit']:.2f}x, plant step "
+          f"{out['plant_step_ratio_implicit_over_explicit']:.2f}x")
 
 
 if __name__ == "__main__":
