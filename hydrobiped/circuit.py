@@ -408,6 +408,15 @@ NW = 6                              # unknowns: p_A, p_B, p_C, p_R, theta, omega
 NEWTON_MAX = 12
 # Newton stops when every update is below these (Pa, rad, rad/s)
 NEWTON_TOL = (1e-2, 1e-2, 1e-2, 1e-2, 1e-11, 1e-9)
+# local error tolerance of the step control: abs (Pa, rad, rad/s) + rel * |value|
+ERR_ATOL = (1e3, 1e3, 1e3, 1e3, 1e-6, 1e-4)
+ERR_RTOL = 1e-4
+# embedded estimate (Hosea & Shampine 1996): the 3rd-order quadrature
+# weights ((1 - w)/3, (3w + 1)/3, d/3) minus TR-BDF2's (w, w, d)
+TB_E0 = (1.0 - 4.0 * TB_W) / 3.0
+TB_EG = 1.0 / 3.0
+TB_E1 = -2.0 * TB_D / 3.0
+H_MIN = 1e-3       # the step control does not go below this fraction of the sub-step
 
 
 @njit(cache=True)
@@ -566,22 +575,24 @@ def _lu_solve(A, piv, b):
 
 
 @njit(cache=True)
-def _iteration_matrix(P, g, w, y, n, ua, ub, mode, fl, dh, A, piv):
-    """A = I - dh J(w), factorised; False if singular."""
+def _iteration_matrix(P, g, w, y, n, ua, ub, mode, fl, dh, A, piv, fix):
+    """A = I - dh J(w) (a unit row for a node held on the floor, ``fix``),
+    factorised; False if singular."""
     _jacobian(P, g, w, y, n, ua, ub, mode, fl, A)
     for i in range(NW):
         for j in range(NW):
-            A[i, j] = -dh * A[i, j]
+            A[i, j] = 0.0 if fix[i] else -dh * A[i, j]
         A[i, i] += 1.0
     return _lu(A, piv)
 
 
 @njit(cache=True)
-def _newton(P, g, c, w, y, n, ua, ub, mode, dh, A, piv, fl, f, r):
-    """Solve w = c + dh f(w) from the guess ``w`` (in place).  The
-    iteration matrix ``A`` is refreshed at the iterate when convergence is
-    slow.  On success ``w`` is set to exactly c + dh f(w_last), so the state
-    and the flows left in ``fl`` agree to the last bit.  False on failure."""
+def _newton(P, g, c, w, y, n, ua, ub, mode, dh, A, piv, fl, f, r, fix):
+    """Solve w = c + dh f(w) from the guess ``w`` (in place; the nodes in
+    ``fix`` stay where they are, on the floor).  The iteration matrix ``A``
+    is refreshed at the iterate when convergence is slow.  On success ``w``
+    is set to exactly c + dh f(w_last), so the state and the flows left in
+    ``fl`` agree to the last bit.  False on failure."""
     prev = np.inf
     vac = 0.5 * (P[K_PFLOOR] - P_ATM)
     for it in range(NEWTON_MAX):
@@ -591,7 +602,7 @@ def _newton(P, g, c, w, y, n, ua, ub, mode, dh, A, piv, fl, f, r):
                     w[i] = vac        # keep iterates off vacuum (the air law's pole)
         _rhs(P, g, w, y, n, ua, ub, mode, fl, f)
         for i in range(NW):
-            r[i] = c[i] + dh * f[i] - w[i]
+            r[i] = 0.0 if fix[i] else c[i] + dh * f[i] - w[i]
         _lu_solve(A, piv, r)
         big = 0.0
         for i in range(NW):
@@ -601,12 +612,13 @@ def _newton(P, g, c, w, y, n, ua, ub, mode, dh, A, piv, fl, f, r):
             big = max(big, q)
         if big < 1.0:
             for i in range(NW):
-                w[i] = c[i] + dh * f[i]
+                if not fix[i]:
+                    w[i] = c[i] + dh * f[i]
             return True
         for i in range(NW):
             w[i] += r[i]
         if big > 0.25 * prev and it < NEWTON_MAX - 1:
-            if not _iteration_matrix(P, g, w, y, n, ua, ub, mode, fl, dh, A, piv):
+            if not _iteration_matrix(P, g, w, y, n, ua, ub, mode, fl, dh, A, piv, fix):
                 return False
         prev = big
     return False
@@ -739,13 +751,15 @@ def _stage_inputs(u0, u1, s):
 
 
 @njit(cache=True)
-def _trbdf2(P, g, w0, y0, yd0, n, u0, u1, s0, s1, h, mode, ws, fl3, books):
+def _trbdf2(P, g, w0, y0, yd0, n, u0, u1, s0, s1, h, mode, ws, fl3, books, fix):
     """One TR-BDF2 sub-step of pressures and joint over the fractions
     [s0, s1] of the control step (h seconds) from (w0, poppet y0, yd0, pump
     speed n); the port areas follow the poppet predicted under the start
     force.  ``ws`` (3 x NW) returns the stage states (end state unprojected),
-    ``fl3`` (3 x NFLOW) the stage flows, ``books`` their volumes.
-    Returns (ok, pump speed at the end)."""
+    ``fl3`` (3 x NFLOW) the stage flows, ``books`` their volumes.  A node
+    in ``fix`` is held on the floor through the stages (its flows see the
+    floor pressure); its end value is left unprojected, p0 + h sum b f, so
+    that the projection books the cavitation volume.  Returns (ok, pump speed at the end, local error norm)."""
     nlim, taum = P[K_NLIM], P[K_TAUM]
     sg = s0 + TB_GAMMA * (s1 - s0)
     n0, ng = _pump_speed(n, u0, u1, s0, sg, TB_GAMMA * h, nlim, taum)
@@ -761,34 +775,57 @@ def _trbdf2(P, g, w0, y0, yd0, n, u0, u1, s0, s1, h, mode, ws, fl3, books):
     f0, fg, f, r, c = np.empty(NW), np.empty(NW), np.empty(NW), np.empty(NW), np.empty(NW)
     _rhs(P, g, w0, y0, n0, ua0, ub0, mode, fl3[0], f0)
     dh = TB_D * h
-    if not _iteration_matrix(P, g, w0, y0, n0, ua0, ub0, mode, fl3[1], dh, A, piv):
-        return False, n
+    if not _iteration_matrix(P, g, w0, y0, n0, ua0, ub0, mode, fl3[1], dh, A, piv, fix):
+        return False, n, 0.0
     wg, w1 = ws[1], ws[2]
     for i in range(NW):
         c[i] = w0[i] + dh * f0[i]
         wg[i] = w0[i]
-    if not _newton(P, g, c, wg, yg, ng, uag, ubg, mode, dh, A, piv, fl3[1], fg, r):
-        return False, n
+    if not _newton(P, g, c, wg, yg, ng, uag, ubg, mode, dh, A, piv, fl3[1], fg, r, fix):
+        return False, n, 0.0
     for i in range(NW):
         c[i] = w0[i] + TB_W * h * (f0[i] + fg[i])
         w1[i] = wg[i] + (wg[i] - w0[i]) * (1.0 - TB_GAMMA) / TB_GAMMA
-    if not _newton(P, g, c, w1, y1, n1, ua1, ub1, mode, dh, A, piv, fl3[2], f, r):
-        return False, n
+    if not _newton(P, g, c, w1, y1, n1, ua1, ub1, mode, dh, A, piv, fl3[2], f, r, fix):
+        return False, n, 0.0
+    for i in range(4):
+        if fix[i]:
+            w1[i] = w0[i] + h * (TB_W * (f0[i] + fg[i]) + TB_D * f[i])
     for k in range(NFLOW):
         books[k] = h * (TB_W * (fl3[0, k] + fl3[1, k]) + TB_D * fl3[2, k])
-    return True, n1
+    return True, n1, _error_norm(w1, f0, fg, f, h, A, piv, r, fix)
 
 
 @njit(cache=True)
-def _floor_cut(P, w0, w1, h):
+def _error_norm(w1, f0, fg, f1, h, A, piv, e, fix):
+    """Local error of the sub-step over the tolerances (<= 1: accept): the
+    embedded estimate h (E0 f0 + Eg fg + E1 f1) filtered through
+    (I - d h J)^-1 so that it stays bounded on the stiff modes."""
+    for i in range(NW):
+        e[i] = 0.0 if fix[i] else h * (TB_E0 * f0[i] + TB_EG * fg[i] + TB_E1 * f1[i])
+    _lu_solve(A, piv, e)
+    big = 0.0
+    for i in range(NW):
+        if not fix[i]:
+            big = max(big, abs(e[i]) / (ERR_ATOL[i] + ERR_RTOL * abs(w1[i])))
+    return big
+
+
+@njit(cache=True)
+def _floor_cut(P, w0, w1, h, fix):
     """Where a node that starts above the floor ends below it: the time its
-    pressure, interpolated linearly, reaches the floor (h if none)."""
+    pressure, interpolated linearly, reaches the floor (h if none).  A node
+    that starts on the floor and ends below it is put in ``fix`` (held on the
+    floor); returns (time, whether ``fix`` changed)."""
     floor = P[K_PFLOOR]
-    t = h
+    t, changed = h, False
     for i in range(4):
         if w0[i] > floor + 10.0 and w1[i] < floor:
             t = min(t, h * (w0[i] - floor) / (w0[i] - w1[i]))
-    return t
+        elif w1[i] < floor and not fix[i]:
+            fix[i] = True
+            changed = True
+    return t, changed
 
 
 @njit(cache=True)
@@ -817,6 +854,7 @@ def _advance_implicit(z, u0, u1, P, g, dt, max_h, mode, acc):
     ws, fl3 = np.empty((3, NW)), np.empty((3, NFLOW))
     books = np.zeros(NACC)
     fl, f = np.empty(NFLOW), np.empty(NW)
+    fix = np.zeros(NW, dtype=np.bool_)
     nlim, taum = P[K_NLIM], P[K_TAUM]
     y, yd, n = z[Z_Y], z[Z_YD], z[Z_N]
     t, h, taken = 0.0, h_nom, 0
@@ -825,18 +863,22 @@ def _advance_implicit(z, u0, u1, P, g, dt, max_h, mode, acc):
         n0 = n if taum > 0.0 else _input_at(u0, u1, 0, t / dt, -nlim, nlim)
         ua0, ub0 = _stage_inputs(u0, u1, t / dt)
         hs = _event_cut(P, g, w0, y, yd, n0, ua0, ub0, mode, fl, f, h)
-        for _ in range(4):
+        fix[:] = False
+        for _ in range(8):
             books[:] = 0.0
-            ok, n1 = _trbdf2(P, g, w0, y, yd, n, u0, u1, t / dt, (t + hs) / dt, hs,
-                             mode, ws, fl3, books)
-            tc = _floor_cut(P, w0, ws[2], hs) if ok else hs
-            if tc >= 0.999 * hs or tc < 1e-3 * h_nom:
+            ok, n1, err = _trbdf2(P, g, w0, y, yd, n, u0, u1, t / dt, (t + hs) / dt, hs,
+                                  mode, ws, fl3, books, fix)
+            if not ok:
                 break
-            hs = tc
-        if not ok:
-            if h < 1e-4 * h_nom:
+            tc, changed = _floor_cut(P, w0, ws[2], hs, fix)
+            if tc < 0.999 * hs and tc >= 1e-3 * h_nom:
+                hs = tc
+            elif not changed:
+                break
+        if not ok or (err > 1.0 and hs > H_MIN * h_nom):
+            if hs < 1e-4 * h_nom:
                 raise RuntimeError("circuit: the implicit sub-step failed to converge")
-            h *= 0.5
+            h = hs * (0.5 if not ok else max(0.2, 0.9 * err ** (-1.0 / 3.0)))
             continue
         y, yd = _finish_substep(P, g, books, w0, ws[2], y, yd, hs)
         for k in range(NACC):
@@ -845,7 +887,8 @@ def _advance_implicit(z, u0, u1, P, g, dt, max_h, mode, acc):
         n = n1
         t += hs
         taken += 1
-        h = min(2.0 * h, h_nom)
+        if hs == h:        # a step the error control chose (not cut by an event)
+            h = min(h_nom, hs * min(4.0, 0.9 * max(err, 1e-6) ** (-1.0 / 3.0)))
     z[Z_PA:Z_PR + 1] = w0[:4]
     z[Z_TH], z[Z_OM] = w0[4], w0[5]
     z[Z_Y], z[Z_YD], z[Z_N] = y, yd, n
