@@ -751,7 +751,7 @@ def _stage_inputs(u0, u1, s):
 
 
 @njit(cache=True)
-def _trbdf2(P, g, w0, y0, yd0, n, u0, u1, s0, s1, h, mode, ws, fl3, books, fix):
+def _trbdf2(P, g, w0, y0, yd0, n, u0, u1, s0, s1, h, mode, ws, fl3, books, fix, A, piv, vec):
     """One TR-BDF2 sub-step of pressures and joint over the fractions
     [s0, s1] of the control step (h seconds) from (w0, poppet y0, yd0, pump
     speed n); the port areas follow the poppet predicted under the start
@@ -759,7 +759,8 @@ def _trbdf2(P, g, w0, y0, yd0, n, u0, u1, s0, s1, h, mode, ws, fl3, books, fix):
     ``fl3`` (3 x NFLOW) the stage flows, ``books`` their volumes.  A node
     in ``fix`` is held on the floor through the stages (its flows see the
     floor pressure); its end value is left unprojected, p0 + h sum b f, so
-    that the projection books the cavitation volume.  Returns (ok, pump speed at the end, local error norm)."""
+    that the projection books the cavitation volume.  ``A``, ``piv``, ``vec``
+    (5 x NW): work space.  Returns (ok, pump speed at the end, local error norm)."""
     nlim, taum = P[K_NLIM], P[K_TAUM]
     sg = s0 + TB_GAMMA * (s1 - s0)
     n0, ng = _pump_speed(n, u0, u1, s0, sg, TB_GAMMA * h, nlim, taum)
@@ -770,9 +771,7 @@ def _trbdf2(P, g, w0, y0, yd0, n, u0, u1, s0, s1, h, mode, ws, fl3, books, fix):
     f0p = (w0[1] - w0[0]) * P[K_AP]
     yg, _, _ = _poppet_exact(P, y0, yd0, f0p, f0p, TB_GAMMA * h)
     y1, _, _ = _poppet_exact(P, y0, yd0, f0p, f0p, h)
-    A = np.empty((NW, NW))
-    piv = np.empty(NW, dtype=np.int64)
-    f0, fg, f, r, c = np.empty(NW), np.empty(NW), np.empty(NW), np.empty(NW), np.empty(NW)
+    f0, fg, f, r, c = vec[0], vec[1], vec[2], vec[3], vec[4]
     _rhs(P, g, w0, y0, n0, ua0, ub0, mode, fl3[0], f0)
     dh = TB_D * h
     if not _iteration_matrix(P, g, w0, y0, n0, ua0, ub0, mode, fl3[1], dh, A, piv, fix):
@@ -855,6 +854,7 @@ def _advance_implicit(z, u0, u1, P, g, dt, max_h, mode, acc):
     books = np.zeros(NACC)
     fl, f = np.empty(NFLOW), np.empty(NW)
     fix = np.zeros(NW, dtype=np.bool_)
+    A, piv, vec = np.empty((NW, NW)), np.empty(NW, dtype=np.int64), np.empty((5, NW))
     nlim, taum = P[K_NLIM], P[K_TAUM]
     y, yd, n = z[Z_Y], z[Z_YD], z[Z_N]
     t, h, taken = 0.0, h_nom, 0
@@ -867,7 +867,7 @@ def _advance_implicit(z, u0, u1, P, g, dt, max_h, mode, acc):
         for _ in range(8):
             books[:] = 0.0
             ok, n1, err = _trbdf2(P, g, w0, y, yd, n, u0, u1, t / dt, (t + hs) / dt, hs,
-                                  mode, ws, fl3, books, fix)
+                                  mode, ws, fl3, books, fix, A, piv, vec)
             if not ok:
                 break
             tc, changed = _floor_cut(P, w0, ws[2], hs, fix)
