@@ -7,6 +7,8 @@ Measures, as medians over repeats in one run:
   (how a controller drives it);
 * a baseline measured in the same run: one ``mujoco.mj_step`` of a small
   pendulum model (1 ms), so ratios survive a noisy machine;
+* the bench open loop also per CPU second of this process (process time),
+  which a loaded machine disturbs less than wall time;
 * each of the above (except mj_step) with both integrators, explicit (the
   reference) and implicit (docs/circuit.md, "Integrators"), in the same run,
   and the ratio implicit / explicit.
@@ -35,12 +37,12 @@ PENDULUM = """<mujoco><option timestep="0.001"/><worldbody>
 </worldbody></mujoco>"""
 
 
-def median_time(fn, repeats):
+def median_time(fn, repeats, clock=time.perf_counter):
     ts = []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = clock()
         fn()
-        ts.append(time.perf_counter() - t0)
+        ts.append(clock() - t0)
     return statistics.median(ts)
 
 
@@ -60,6 +62,7 @@ def measure(model, repeats, t, u, n_steps, cmds):
                                 repeats)
               for name in ("baseline", "proposed", "improved")}
     return {"sim": median_time(lambda: simulate(model, t, u), repeats),
+            "sim_cpu": median_time(lambda: simulate(model, t, u), repeats, time.process_time),
             "step": median_time(stepped, repeats), "closed": closed}
 
 
@@ -88,6 +91,7 @@ def main():
     out = {"repeats": a.repeats, "mj_step_us": mj_wall / n_steps * 1e6}
     for name, r in res.items():
         out[f"bench_open_loop_rtf_{name}"] = 12.0 / r["sim"]
+        out[f"bench_open_loop_rtf_cpu_{name}"] = 12.0 / r["sim_cpu"]
         out[f"plant_step_us_{name}"] = r["step"] / n_steps * 1e6
         out[f"plant_step_over_mj_step_{name}"] = r["step"] / mj_wall
         for c, w in r["closed"].items():
@@ -105,6 +109,9 @@ def main():
     for name in ("explicit", "implicit"):
         print(f"  [{name}] bench open-loop (compiled loop): "
               f"{out[f'bench_open_loop_rtf_{name}']:8.1f} x real time")
+        print(f"  [{name}] the same per CPU second:         "
+              f"{out[f'bench_open_loop_rtf_cpu_{name}']:8.1f} x (process time; less "
+              "sensitive to a loaded machine)")
         print(f"  [{name}] plant step from Python:          {out[f'plant_step_us_{name}']:8.2f} "
               f"us/step = {1e3 / out[f'plant_step_us_{name}']:6.1f} x real time")
         for c in ("baseline", "proposed", "improved"):
