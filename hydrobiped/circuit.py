@@ -20,23 +20,24 @@ State vector ``z`` (SI), see the ``Z_*`` indices:
 
 Inputs ``u`` = (pump speed command rpm, valve 1a opening, valve 1b opening).
 
-Numerics.  Every node has a stiff orifice path (valves 1a/1b, PFCV ports: at
-dp -> 0 the smoothed orifice has a conductance ~2e-9 m^3/(s Pa), a time
-constant V/(K G) of about 25-50 us), while the mechanics (poppet 0.2 s, load
-2-3 Hz) are slow.  :func:`advance` splits a control step into equal
-sub-steps of at most ``integration.max_substep`` (default 25 us) and takes
-on each:
+Numerics (docs/circuit.md, "Integrators").  Every node has a stiff orifice
+path (valves 1a/1b, PFCV ports: at dp -> 0 the smoothed orifice has a
+conductance ~2e-9 m^3/(s Pa), a time constant V/(K G) of about 25-50 us),
+while the mechanics (poppet 0.2 s, load 2-3 Hz) are slow.  :func:`advance`
+runs one of two schemes, chosen by ``integration.implicit_substep``:
 
-* pressures, pump speed and the joint: Heun's method (explicit trapezoid,
-  2nd order; stable for lambda*h < 2; the stiffest case, node A with
-  valve 1a and a PFCV port open at dp -> 0, has lambda ~5.5e4/s, so
-  lambda*h <~ 1.4);
-* the pressure floor (cavitation) as a projection: a node below the floor
-  is put back on it, the volume that projection creates is booked as
-  cavitation volume (not conserved);
-* the poppet: semi-implicit Euler with exact Karnopp stick-slip in the
-  zero-band limit (a resting poppet stays while |(p_B - p_A) A_p| <= fs0,
-  a moving one that would reverse within a sub-step stops), inelastic stops.
+* explicit (0, the default and the reference; :func:`_advance_explicit`):
+  equal sub-steps of at most ``integration.max_substep`` (25 us); Heun's
+  method for pressures, pump speed and joint (stable for lambda*h < 2, the
+  stiffest case has lambda ~5.5e4/s, so lambda*h <~ 1.4); the pressure
+  floor as a projection whose created volume is booked as cavitation; the
+  poppet by semi-implicit Euler with exact zero-band Karnopp stick-slip and
+  inelastic stops;
+* implicit (> 0; :func:`_advance_implicit`): L-stable TR-BDF2 on pressures
+  and joint with Newton and the analytic Jacobian, sub-steps up to 1 ms
+  chosen by an embedded error estimate and cut at poppet seat events and
+  floor contacts, a node on the floor held there as a constraint, and the
+  poppet in closed form between events located inside the step.
 
 Each sub-step books every flow into an accumulator so that mass balance can
 be checked exactly (``ACC_*``).  Accuracy is checked against scipy Radau
