@@ -752,7 +752,8 @@ def _stage_inputs(u0, u1, s):
 
 
 @njit(cache=True)
-def _trbdf2(P, g, w0, y0, yd0, n, u0, u1, s0, s1, h, mode, ws, fl3, books, fix, A, piv, vec):
+def _trbdf2(P, g, w0, y0, yd0, n, u0, u1, s0, s1, h, mode, ws, fl3, books, fix, A, piv, vec,
+            f_start, fl_start):
     """One TR-BDF2 sub-step of pressures and joint over the fractions
     [s0, s1] of the control step (h seconds) from (w0, poppet y0, yd0, pump
     speed n); the port areas follow the poppet predicted under the start
@@ -760,8 +761,9 @@ def _trbdf2(P, g, w0, y0, yd0, n, u0, u1, s0, s1, h, mode, ws, fl3, books, fix, 
     ``fl3`` (3 x NFLOW) the stage flows, ``books`` their volumes.  A node
     in ``fix`` is held on the floor through the stages (its flows see the
     floor pressure); its end value is left unprojected, p0 + h sum b f, so
-    that the projection books the cavitation volume.  ``A``, ``piv``, ``vec``
-    (5 x NW): work space.  Returns (ok, pump speed at the end, local error norm)."""
+    that the projection books the cavitation volume.  ``f_start``,
+    ``fl_start``: f(w0) and its flows (:func:`_event_cut` computed them);
+    ``A``, ``piv``, ``vec`` (5 x NW): work space.  Returns (ok, pump speed at the end, local error norm)."""
     nlim, taum = P[K_NLIM], P[K_TAUM]
     sg = s0 + TB_GAMMA * (s1 - s0)
     n0, ng = _pump_speed(n, u0, u1, s0, sg, TB_GAMMA * h, nlim, taum)
@@ -773,14 +775,18 @@ def _trbdf2(P, g, w0, y0, yd0, n, u0, u1, s0, s1, h, mode, ws, fl3, books, fix, 
     yg, _, _ = _poppet_exact(P, y0, yd0, f0p, f0p, TB_GAMMA * h)
     y1, _, _ = _poppet_exact(P, y0, yd0, f0p, f0p, h)
     f0, fg, f, r, c = vec[0], vec[1], vec[2], vec[3], vec[4]
-    _rhs(P, g, w0, y0, n0, ua0, ub0, mode, fl3[0], f0)
+    f0[:] = f_start
+    fl3[0, :] = fl_start
     dh = TB_D * h
     if not _iteration_matrix(P, g, w0, y0, n0, ua0, ub0, mode, fl3[1], dh, A, piv, fix):
         return False, n, 0.0
     wg, w1 = ws[1], ws[2]
-    for i in range(NW):
+    for i in range(NW):       # the first Newton iterate from w0, with f(w0) known
         c[i] = w0[i] + dh * f0[i]
-        wg[i] = w0[i]
+        r[i] = 0.0 if fix[i] else 2.0 * dh * f0[i]
+    _lu_solve(A, piv, r)
+    for i in range(NW):
+        wg[i] = w0[i] + r[i]
     if not _newton(P, g, c, wg, yg, ng, uag, ubg, mode, dh, A, piv, fl3[1], fg, r, fix):
         return False, n, 0.0
     for i in range(NW):
@@ -868,7 +874,7 @@ def _advance_implicit(z, u0, u1, P, g, dt, max_h, mode, acc):
         for _ in range(8):
             books[:] = 0.0
             ok, n1, err = _trbdf2(P, g, w0, y, yd, n, u0, u1, t / dt, (t + hs) / dt, hs,
-                                  mode, ws, fl3, books, fix, A, piv, vec)
+                                  mode, ws, fl3, books, fix, A, piv, vec, f, fl)
             if not ok:
                 break
             tc, changed = _floor_cut(P, w0, ws[2], hs, fix)

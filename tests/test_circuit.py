@@ -330,7 +330,7 @@ def test_implicit_poppet_closed_form_against_fine_integration(y0, yd0, f0, f1):
 def test_implicit_takes_one_substep_per_control_step():
     """The valves-closed sweep with the implicit scheme: one TR-BDF2 sub-step
     per 1 ms step except where a poppet seat event or a floor contact cuts
-    it, or the error control shortens it (measured: 12,116 sub-steps for
+    it, or the error control shortens it (measured: 12,115 sub-steps for
     12,000 steps)."""
     from hydrobiped.circuit import NACC, advance, with_integrator
     m = with_integrator(M, "implicit")
