@@ -45,7 +45,7 @@ from .circuit import NACC, NZ
 from .controllers import NCOUT
 from .joint_kernel import (F_CTL_DT, F_GEAR, F_HI, F_LO, F_MAXH, F_OFFSET, F_SIGN, F_SUB_DT,
                            F_TAU, I_ACT, I_DADR, I_HOLD, I_NCTL, I_QADR, LOG_COLUMNS, NJF,
-                           NJI, NLOG, NORMALS_PER_READ, NSQ, Q_AN, Q_AO, Q_AQ, Q_NN, Q_PN,
+                           NDEM, NJI, NLOG, NORMALS_PER_READ, NSQ, Q_AN, Q_AO, Q_AQ, Q_NN, Q_PN,
                            Q_PO, Q_PQ, step_joints)
 from .joint_spec import AttachError, HydraulicJoint, ResolvedJoint, resolve
 from .mjcf_joints import declared_joints
@@ -126,7 +126,7 @@ class Attachment:
         ng = max(np.asarray(j.linkage.g).size for j in J)
         self.G = np.zeros((nj, ng))
         self.SQ = np.zeros((nj, NSQ))
-        self.DEM = np.full((nj, 3), np.nan)
+        self.DEM = np.full((nj, NDEM), np.nan)
         for i, j in enumerate(J):
             self._fill_joint(i, j)
         self.CP = np.stack([j.controller.CP for j in J])
@@ -184,9 +184,9 @@ class Attachment:
             if v is None:
                 continue
             if callable(v):
-                dem[i] = _evaluate(v, t, self.h)
+                dem[i, :3] = _evaluate(v, t, self.h)
             elif isinstance(v, tuple):
-                dem[i] = v
+                dem[i, :3] = v
             else:
                 dem[i, 0], dem[i, 1], dem[i, 2] = v, 0.0, 0.0
 
@@ -221,8 +221,10 @@ class Attachment:
         self.last_t = t
 
     def _range_error(self, i: int, d, t: float) -> AttachError:
+        return self._range_error_at(i, float(d.qpos[self.joints[i].qadr]), t)
+
+    def _range_error_at(self, i: int, q: float, t: float) -> AttachError:
         j = self.joints[i]
-        q = float(d.qpos[j.qadr])
         lo, hi = j.linkage.working_range
         qa, qb = sorted(j.spec.offset + j.spec.sign * v for v in (lo, hi))
         return AttachError(f"joint {j.name!r}: angle {math.degrees(q):.2f} deg at t = {t:.4f} s "

@@ -400,7 +400,10 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
         d.qpos[7:] += rng.normal(scale=1e-4, size=m.nq - 7)
     d.qvel[:] = 0.0
     mujoco.mj_forward(m, d)
-    hip.reset()
+    if hasattr(hip, "bind"):      # hydraulic hips: attached to this model (and reset)
+        hip.bind(m)
+    else:
+        hip.reset()
 
     # ---- records
     rec_q = np.zeros((n, m.nq))

@@ -249,25 +249,57 @@ def test_kernel_reproduces_recorded_python_commands(case, name):
 
 
 @pytest.mark.parametrize("ctl", ["baseline", "proposed", "improved"])
-def test_fused_kernel_equals_python_path(ctl):
-    """hip_step (sensors + controller + circuit + torque + log in one kernel)
-    against the Python path (SensorModel.read, controller.step, Circuit.step)."""
+def test_attached_kernel_equals_python_path(ctl):
+    """The hips' attach kernel (sensors + controller + circuit + torque + log
+    in one compiled step) against the Python path (SensorModel.read,
+    controller.step, Circuit.step, force x lever arm): bit-identical."""
+    from hydrobiped.circuit import MECH_PRESCRIBED, Circuit
+    from hydrobiped.sensors import SensorModel
     h = HydraulicHips(ctl, seed=1)
     a = _drive(h, 300)
-    h._fused = False
-    b = {}
-    h.reset()
-    h._fused = False
-    for k in range(300):
-        t = k * 1e-3
-        for j, side in enumerate(HydraulicHips.SIDES):
+    for j, side in enumerate(HydraulicHips.SIDES):
+        c = Circuit(h.model, mode=MECH_PRESCRIBED)
+        c.reset()
+        sens = SensorModel(h.model, seed=2 * 1 + j)
+        ctl_py = make_controller(ctl, h.model, h.cparams)
+        ctl_py.reset(0.0)
+        taus = []
+        for k in range(300):
+            t = k * 1e-3
             th = 0.3 * math.sin(2 * math.pi * 1.2 * t + j)
             om = 0.3 * 2 * math.pi * 1.2 * math.cos(2 * math.pi * 1.2 * t + j)
-            h.torque(side, t, th + 0.002, om, th, om, 1e-3)
-    b = {s: h.raw_log(s) for s in HydraulicHips.SIDES}
-    for s in HydraulicHips.SIDES:
-        for k in a[s]:
-            np.testing.assert_array_equal(a[s][k], b[s][k])
+            c.set_joint(th + 0.002 - HIP_OFFSET_RAD, om)
+            cmd = ctl_py.step(sens.read(t, c.z), Demand(th - HIP_OFFSET_RAD, om), 1e-3)
+            c.step(cmd.n_cmd, cmd.valve_1a, cmd.valve_1b, 1e-3)
+            taus.append(c.force() * c.piston()[2])
+        np.testing.assert_array_equal(a[side]["tau"], np.array(taus))
+
+
+def test_hips_step_equals_per_hip_torque():
+    """HydraulicHips.step (both hips, one kernel call from MjData) gives the
+    same torques as two torque() calls on the same states."""
+    import mujoco
+    from hydrobiped.robot import SCENE_PATH
+    m = mujoco.MjModel.from_xml_path(str(SCENE_PATH))
+    d = mujoco.MjData(m)
+    a, b = HydraulicHips("proposed", seed=2), HydraulicHips("proposed", seed=2)
+    a.bind(m)
+    b.bind(m)
+    qa = [m.jnt_qposadr[m.joint(f"{s}_hip_pitch").id] for s in a.SIDES]
+    va = [m.jnt_dofadr[m.joint(f"{s}_hip_pitch").id] for s in a.SIDES]
+    for k in range(200):
+        t = k * 1e-3
+        dem = np.array([[0.1 * math.sin(7 * t + j), 0.7 * math.cos(7 * t + j), 0.0, 0.0]
+                        for j in range(2)])
+        d.qpos[qa] = 0.1 * np.sin(7 * t + np.arange(2)) + 0.003
+        d.qvel[va] = 0.7 * np.cos(7 * t + np.arange(2))
+        a.step(d, t, dem)
+        for j, side in enumerate(b.SIDES):
+            tau = b.torque(side, t, d.qpos[qa[j]], d.qvel[va[j]], dem[j, 0], dem[j, 1], 1e-3)
+            assert tau == d.ctrl[m.actuator(f"{side}_hip_pitch_motor").id]
+    for side in a.SIDES:
+        for key, v in a.raw_log(side).items():
+            np.testing.assert_array_equal(v, b.raw_log(side)[key])
 
 
 def test_log_grows_past_preallocation():
