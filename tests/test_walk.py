@@ -1,9 +1,41 @@
 """Short walk with servo hips: no fall, stretched knee, determinism."""
+import dataclasses
+
 import mujoco
 import numpy as np
 import pytest
 
 from hydrobiped import walk
+
+
+@dataclasses.dataclass
+class DelayedServoHipActuator:
+    """Test double: a hip that tracks worse than the stiff servo, for
+    robustness tests: PD (default kp 400 Nm/rad, kd 20 Nm s/rad) on a demand
+    that reaches the servo ``delay`` seconds late (transport delay), torque
+    saturated at ``tau_max`` (default 140 Nm, the low end of the hydraulic hip)."""
+
+    kp: float = 400.0
+    kd: float = 20.0
+    tau_max: float = 140.0
+    delay: float = 0.008    # s
+
+    def __post_init__(self):
+        self.reset()
+
+    def reset(self) -> None:
+        self._buf: dict = {}
+
+    def torque(self, side, t, theta, omega, theta_demand, omega_demand, dt,
+               alpha_demand=0.0, torque_ff=0.0):
+        n = max(int(round(self.delay / dt)), 0)
+        buf = self._buf.get(side)
+        if buf is None:
+            buf = self._buf[side] = [(theta_demand, omega_demand)] * n
+        buf.append((theta_demand, omega_demand))
+        th_d, om_d = buf.pop(0)
+        tau = self.kp * (th_d - theta) + self.kd * (om_d - omega)
+        return float(min(max(tau, -self.tau_max), self.tau_max))
 
 
 @pytest.fixture(scope="module")
@@ -120,15 +152,51 @@ def test_20_step_walk_servo_hips_does_not_fall():
                           "(DCM/ZMP stabiliser: falls at 5.92 s, after 4 steps; "
                           "was 3.84 s); see the walk report", strict=True)
 def test_8_step_walk_degraded_hip_does_not_fall():
-    hip = walk.DelayedServoHipActuator(kp=400.0, kd=20.0, tau_max=140.0, delay=0.008)
+    hip = DelayedServoHipActuator(kp=400.0, kd=20.0, tau_max=140.0, delay=0.008)
     r = walk.run_walk(steps=8, hip_actuator=hip)
     assert not r.fell, f"fell at {r.fall_time_s} s"
 
 
 def test_delayed_hip_actuator_delays_and_saturates():
-    a = walk.DelayedServoHipActuator(kp=400.0, kd=0.0, tau_max=140.0, delay=0.005)
+    a = DelayedServoHipActuator(kp=400.0, kd=0.0, tau_max=140.0, delay=0.005)
     taus = [a.torque("left", k * 0.001, 0.0, 0.0, 0.1 if k >= 1 else 0.0, 0.0, 0.001)
             for k in range(10)]
     assert taus[:6] == [0.0] * 6          # demand step at k=1 arrives 5 ms later
     assert taus[6] == 40.0
     assert a.torque("right", 0, 0.0, 0.0, 1.0, 0.0, 0.001) == 140.0
+
+
+def test_batched_hip_step_equals_per_hip_protocol():
+    """ServoHipActuator.step (both hips in one call, the walk's fast path)
+    and the per-hip torque() protocol (a subclass that overrides torque)
+    give the same walk to the bit."""
+    class PerHip(walk.ServoHipActuator):
+        def torque(self, *a, **k):
+            return super().torque(*a, **k)
+
+    assert walk._batched(walk.ServoHipActuator()) and not walk._batched(PerHip())
+    a = walk.run_walk(steps=1, hip_actuator=walk.ServoHipActuator())
+    b = walk.run_walk(steps=1, hip_actuator=PerHip())
+    np.testing.assert_array_equal(a.qpos, b.qpos)
+    np.testing.assert_array_equal(a.hip_torque, b.hip_torque)
+
+
+def test_hooks_run_every_step_and_can_push_or_stop():
+    """hooks(k, t, m, d) run before every mj_step: a lateral push on the
+    pelvis moves the CoM; a hook raising KeyboardInterrupt stops the walk."""
+    seen = []
+
+    def push(k, t, m, d):
+        seen.append(k)
+        d.xfrc_applied[m.body("pelvis").id, 1] = 80.0 if 1.0 <= t < 1.1 else 0.0
+
+    def stop(k, t, m, d):
+        if t >= 1.3:
+            raise KeyboardInterrupt
+
+    r = walk.run_walk(steps=1, hooks=[push, stop])
+    base = walk.run_walk(steps=1, hooks=[stop])
+    assert r.interrupted and r.time[-1] == pytest.approx(1.3, abs=2e-3)
+    assert seen == list(range(len(seen))) and len(seen) == len(r.time) + 1
+    np.testing.assert_array_equal(r.com[:1000], base.com[:1000])      # before the push
+    assert r.com[-1, 1] - base.com[-1, 1] > 1e-3                     # pushed to +y
