@@ -247,14 +247,41 @@ def standing_com(robot: rb.Robot, pelvis_z: float, knee: float):
     d = m.createData()
     q = standing_guess(robot, pelvis_z, knee)
     # feet flat under the hips, pelvis height from the leg reach
-    thigh, shank = 0.369, 0.370
-    q[2] = -SOLE[2] + leg_reach(thigh, shank, knee) + 0.084
+    legs = leg_lengths(robot)
+    q[2] = -SOLE[2] + leg_reach(legs["thigh"], legs["shank"], knee) + legs["hip_drop"]
     h = knee / 2
     for s in rb.SIDES:
         q[robot.pin_q_index(f"{s}_hip_pitch")] = h
         q[robot.pin_q_index(f"{s}_ankle_pitch")] = knee - h
     com = pin.centerOfMass(m, d, q).copy()
     return q, com
+
+
+def _drop(m, parent: str, child: str) -> float:
+    """Length of the straight vertical chain of bodies from ``parent``'s
+    frame down to ``child``'s (their offsets along -z in the zero pose)."""
+    b, z = m.body(child).id, 0.0
+    while b != m.body(parent).id:
+        pos = m.body_pos[b]
+        if pos[0] != 0.0 or pos[1] != 0.0 or np.any(m.body_quat[b] != (1.0, 0.0, 0.0, 0.0)):
+            raise ValueError(f"MJCF: the leg from {parent} to {child} is not a straight "
+                             f"vertical chain (body {m.body(b).name})")
+        z += pos[2]
+        b = m.body_parentid[b]
+    return -z
+
+
+def leg_lengths(robot: rb.Robot, side: str = "left") -> dict:
+    """Leg segment lengths read from the MJCF (m): ``thigh`` (hip pitch to
+    knee), ``shank`` (knee to ankle pitch) and ``hip_drop`` (pelvis origin
+    down to the hip centre)."""
+    m = robot.mj_model
+
+    def body_of(joint):
+        return m.body(m.jnt_bodyid[m.joint(f"{side}_{joint}").id]).name
+    return {"thigh": _drop(m, body_of("hip_pitch"), body_of("knee")),
+            "shank": _drop(m, body_of("knee"), body_of("ankle_pitch")),
+            "hip_drop": -float(m.body_pos[m.body(body_of("hip_yaw")).id][2])}
 
 
 COARSE_B_ITER = 8   # iteration cap of the second coarse pass (see solve_gait)

@@ -67,16 +67,19 @@ Gait, stabiliser, servo-hip and fall parameters: ``models/robot.toml``.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 from dataclasses import dataclass, field
 from typing import Callable, Protocol, Sequence
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from . import gait as gt
 from . import ik as ikm
 from . import robot as rb
+from .robot_params import FallLimits, RobotParams, load_robot_params
 from .walk_balance import Balance, BalanceGains
 from .walk_refs import HIP_JOINTS, SERVO_JOINTS, WalkRefs, walk_references
 
@@ -85,8 +88,6 @@ __all__ = ["run_walk", "plan_walk", "simulate", "walk_result", "WalkResult", "Wa
            "convex_hull_xy", "DT", "CONTACT_PERIOD", "SERVO_JOINTS", "HIP_JOINTS"]
 
 DT = 0.001                     # physics step [s] (also set in the MJCF)
-FALL_PELVIS_Z = 0.55           # m
-FALL_TILT = np.deg2rad(35.0)   # rad
 CONTACT_PERIOD = 0.02          # s, contact / support polygon sampling of WalkResult
 
 
@@ -98,13 +99,19 @@ class HipActuator(Protocol):
                alpha_demand: float = 0.0, torque_ff: float = 0.0) -> float: ...
 
 
+@functools.lru_cache(maxsize=1)
+def _shipped() -> RobotParams:
+    return load_robot_params()
+
+
 @dataclass
 class ServoHipActuator:
-    """Electric position servo on the hip pitch: PD with a torque limit."""
+    """Electric position servo on the hip pitch: PD with a torque limit
+    (defaults: ``models/robot.toml`` ``[servo_hip]``)."""
 
-    kp: float = 4000.0      # Nm/rad
-    kd: float = 60.0        # Nm s/rad
-    tau_max: float = 300.0  # Nm
+    kp: float = field(default_factory=lambda: _shipped().servo_hip.kp)          # Nm/rad
+    kd: float = field(default_factory=lambda: _shipped().servo_hip.kd)          # Nm s/rad
+    tau_max: float = field(default_factory=lambda: _shipped().servo_hip.tau_max)  # Nm
 
     def reset(self) -> None:
         pass
@@ -112,8 +119,10 @@ class ServoHipActuator:
     def bind(self, m: mujoco.MjModel) -> None:
         """Find the hip pitch joints and motors of ``m`` (for :meth:`step`)."""
         jid = [m.joint(HIP_JOINTS[s]).id for s in rb.SIDES]
-        self._q, self._v = m.jnt_qposadr[jid], m.jnt_dofadr[jid]
-        self._act = np.array([m.actuator(f"{HIP_JOINTS[s]}_motor").id for s in rb.SIDES])
+        self._q = np.ascontiguousarray(m.jnt_qposadr[jid], dtype=np.int64)
+        self._v = np.ascontiguousarray(m.jnt_dofadr[jid], dtype=np.int64)
+        self._act = np.array([m.actuator(f"{HIP_JOINTS[s]}_motor").id for s in rb.SIDES],
+                             dtype=np.int64)
         self.reset()
 
     def torque(self, side, t, theta, omega, theta_demand, omega_demand, dt,
@@ -122,17 +131,25 @@ class ServoHipActuator:
         return float(min(max(tau, -self.tau_max), self.tau_max))
 
     def step(self, d: mujoco.MjData, t: float, demand: np.ndarray) -> None:
-        """Both hips at once (the same arithmetic as :meth:`torque`)."""
-        tau = self.kp * (demand[:, 0] - d.qpos[self._q]) + self.kd * (demand[:, 1]
-                                                                      - d.qvel[self._v])
-        d.ctrl[self._act] = np.minimum(np.maximum(tau, -self.tau_max), self.tau_max)
+        """Both hips at once (compiled; the same arithmetic as :meth:`torque`)."""
+        _servo_pd(d.qpos, d.qvel, d.ctrl, self._q, self._v, self._act, demand,
+                  float(self.kp), float(self.kd), float(self.tau_max))
 
 
-def balance_gains_for(hip) -> BalanceGains:
-    """The default balance gains for a hip actuator: :class:`BalanceGains`
-    with the actuator's ``balance_overrides`` (a dict of field values, if it
-    has one; the hydraulic hips set ``ankle_leg_att = 1``)."""
-    return dataclasses.replace(BalanceGains(), **dict(getattr(hip, "balance_overrides", {})))
+@njit(cache=True)
+def _servo_pd(qpos, qvel, ctrl, qa, va, act, demand, kp, kd, tau_max):
+    for i in range(qa.size):
+        tau = kp * (demand[i, 0] - qpos[qa[i]]) + kd * (demand[i, 1] - qvel[va[i]])
+        ctrl[act[i]] = min(max(tau, -tau_max), tau_max)
+
+
+def balance_gains_for(hip, base: BalanceGains | None = None) -> BalanceGains:
+    """The default balance gains for a hip actuator: ``base`` (default
+    ``models/robot.toml`` ``[balance]``) with the actuator's
+    ``balance_overrides`` (a dict of field values, if it has one; the
+    hydraulic hips set ``ankle_leg_att = 1``)."""
+    base = base if base is not None else _shipped().balance
+    return dataclasses.replace(base, **dict(getattr(hip, "balance_overrides", {})))
 
 
 @dataclass
@@ -262,6 +279,7 @@ class WalkPlan:
     hip_q: np.ndarray         # hip pitch qpos / qvel addresses and motor ids
     hip_v: np.ndarray
     hip_act: np.ndarray
+    fall: FallLimits
 
 
 def _index_vector(robot) -> np.ndarray:
@@ -276,7 +294,8 @@ def _index_vector(robot) -> np.ndarray:
     return np.array(act + cols[0] + cols[1] + cols[2] + hq + hv + sole, dtype=np.int64)
 
 
-def plan_walk(params: gt.GaitParams, gains: BalanceGains, need_tau: bool = False) -> WalkPlan:
+def plan_walk(params: gt.GaitParams, gains: BalanceGains, need_tau: bool = False,
+              fall: FallLimits | None = None) -> WalkPlan:
     """Load the robot, plan the gait, solve the IK and compute the references."""
     robot = rb.load_robot()
     plan, ikres, info = ikm.solve_gait(robot, params)
@@ -287,7 +306,8 @@ def plan_walk(params: gt.GaitParams, gains: BalanceGains, need_tau: bool = False
     balance = Balance(refs.step_arrays(robot.mj_model.nq), gains, omega, DT, iv, geom_side, 64)
     return WalkPlan(robot, params, gains, plan, ikres, refs, balance, geom_side,
                     iv[18:20].copy(), iv[20:22].copy(),
-                    np.array([robot.actuator_id(f"{HIP_JOINTS[s]}_motor") for s in rb.SIDES]))
+                    np.array([robot.actuator_id(f"{HIP_JOINTS[s]}_motor") for s in rb.SIDES]),
+                    fall if fall is not None else _shipped().fall)
 
 
 def _initial_state(wp: WalkPlan, d, seed: int) -> None:
@@ -345,10 +365,10 @@ class _Run:
     c_poly: list
 
 
-def _fallen(d, trunk_id: int) -> bool:
+def _fallen(d, trunk_id: int, fall: FallLimits) -> bool:
     tilt = np.arccos(min(max(d.xmat[trunk_id][8], -1.0), 1.0))
     z = d.qpos[2]
-    return z < FALL_PELVIS_Z or tilt > FALL_TILT or not np.isfinite(z)
+    return z < fall.pelvis_z_min or tilt > fall.tilt_max or not np.isfinite(z)
 
 
 def simulate(wp: WalkPlan, hip, d, progress=None, log=None, hooks: Sequence = ()) -> _Run:
@@ -382,7 +402,7 @@ def simulate(wp: WalkPlan, hip, d, progress=None, log=None, hooks: Sequence = ()
                 h(k, t, m, d)
             mj_step(m, d)
             if k % 10 == 0:
-                if _fallen(d, trunk_id):
+                if _fallen(d, trunk_id, wp.fall):
                     run.fell, run.fall_k, run.n_done = True, k, k + 1
                     break
                 if progress is not None and k % 100 == 0:
@@ -449,7 +469,8 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
              log: Callable[[dict], None] | None = None,
              params: gt.GaitParams | None = None,
              gains: BalanceGains | None = None,
-             hooks: Sequence[Callable] = ()) -> WalkResult:
+             hooks: Sequence[Callable] = (),
+             robot_params: RobotParams | None = None) -> WalkResult:
     """Plan, solve the IK and simulate a straight walk; return a WalkResult.
 
     ``seed`` seeds a tiny (1e-4 rad) perturbation of the initial joint angles
@@ -457,17 +478,25 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
     ``progress(fraction)`` is called every simulated 0.1 s; ``log(signals)``
     every physics step with a small dict (t, hip theta/demand/torque, foot
     forces); every ``hooks`` entry ``hook(k, t, m, d)`` every physics step
-    before ``mj_step``.  A KeyboardInterrupt during the simulation loop stops
+    before ``mj_step``.  ``robot_params`` (default ``models/robot.toml``)
+    gives the gait (``params``, when not given: its ``[gait]`` with
+    ``steps``, ``step_length``, ``step_time``), the balance gains, the servo
+    hips (when no actuator is given) and the fall limits.  A KeyboardInterrupt during the simulation loop stops
     it and returns what ran (``interrupted=True``); one during planning
     propagates.
     """
     wall0 = time.perf_counter()
     cpu0 = time.process_time()
-    hip = hip_actuator if hip_actuator is not None else ServoHipActuator()
-    gains = gains if gains is not None else balance_gains_for(hip)
+    rp = robot_params if robot_params is not None else _shipped()
+    sh = rp.servo_hip
+    hip = hip_actuator if hip_actuator is not None else ServoHipActuator(sh.kp, sh.kd,
+                                                                         sh.tau_max)
+    gains = gains if gains is not None else balance_gains_for(hip, rp.balance)
     if params is None:
-        params = gt.GaitParams(steps=steps, step_length=step_length, step_time=step_time)
-    wp = plan_walk(params, gains, bool(getattr(hip, "uses_torque_feedforward", False)))
+        params = dataclasses.replace(rp.gait, steps=steps, step_length=step_length,
+                                     step_time=step_time)
+    wp = plan_walk(params, gains, bool(getattr(hip, "uses_torque_feedforward", False)),
+                   rp.fall)
     m = wp.robot.mj_model
     d = mujoco.MjData(m)
     _initial_state(wp, d, seed)

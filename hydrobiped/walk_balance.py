@@ -251,13 +251,15 @@ class Balance:
         con = d.contact
         if nc > self.fn.size:
             self.fn = np.zeros(2 * nc)
-        qpos = d.qpos
+        qpos = self.qpos
         roll, pitch = pelvis_roll_pitch(qpos[3:7])
-        balance_step(k, roll, pitch, qpos, d.qvel, d.ctrl, d.site_xpos, self.com, self.comv, nc,
-                     con.efc_address, con.geom, con.pos, d.efc_force, self.geom_side,
-                     self.GV, self.SV, self.IV, self.fn, *self.R)
+        balance_step(k, roll, pitch, qpos, self.qvel, self.ctrl, self.site_xpos, self.com,
+                     self.comv, nc, con.efc_address, con.geom, con.pos, d.efc_force,
+                     self.geom_side, self.GV, self.SV, self.IV, self.fn, *self.R)
 
     def bind(self, d, pelvis_id: int) -> None:
-        """Use ``d``'s pelvis subtree CoM and velocity rows (views)."""
+        """Step with ``d``: its state views (stable across ``mj_step``) and
+        the pelvis subtree CoM and velocity rows."""
+        self.qpos, self.qvel, self.ctrl, self.site_xpos = d.qpos, d.qvel, d.ctrl, d.site_xpos
         self.com = d.subtree_com[pelvis_id]
         self.comv = d.subtree_linvel[pelvis_id]

@@ -15,7 +15,7 @@ LAYERS = {
              "poppet", "robot", "gait", "ik", "effects", "dataset", "plausible", "replay",
              "synth"},
     "control": {"controllers", "actuation", "hydraulic_hip", "experiments", "walk", "attach",
-                "walk_balance", "walk_refs",
+                "walk_balance", "walk_refs", "robot_params",
                 "joint_spec", "joint_kernel", "mjcf_joints"},
     "analysis": {"diagnose", "study", "calibration", "noise_model", "diagnose_fit",
                  "diagnose_search", "diagnose_report"},
