@@ -385,7 +385,9 @@ def plan_gait(p: GaitParams, com_height: float, pelvis_from_com=None,
     """Plan everything except the pelvis horizontal position, which the IK
     obtains from the CoM target.  ``pelvis_from_com`` (n, 2) is the pelvis xy
     expected for the CoM plan (from a previous IK pass); if None the pelvis is
-    assumed at ``com - com_offset_xy``."""
+    assumed at ``com - com_offset_xy``.  ``thigh`` / ``shank``: the leg
+    lengths (m; :func:`hydrobiped.ik.solve_gait` passes the MJCF's, read by
+    :func:`hydrobiped.ik.leg_lengths`; the defaults are models/wabian.xml's)."""
     n = int(round(p.duration / p.dt)) + 1
     t = np.arange(n) * p.dt
     steps = plan_footsteps(p)

@@ -306,21 +306,23 @@ def solve_gait(robot: rb.Robot, params, coarse_dt: float = 0.02, zmp_passes: int
     off = q_st[:2] - com_st[:2]
     solver = WholeBodyIK(robot)
     hips = hip_offsets(robot)
+    legs = leg_lengths(robot)
+    lk = {"thigh": legs["thigh"], "shank": legs["shank"]}
     pA = _replace(params, dt=coarse_dt, knee_min=max(params.knee_min, np.deg2rad(12)))
-    planA = gt.plan_gait(pA, zc, hip_offset=hips, com_offset_xy=-off)
+    planA = gt.plan_gait(pA, zc, hip_offset=hips, com_offset_xy=-off, **lk)
     resA = solver.solve_plan(planA)
     pB = _replace(params, dt=coarse_dt)
-    planB = gt.plan_gait(pB, zc, hip_offset=hips, pelvis_from_com=resA.q[:, :2])
+    planB = gt.plan_gait(pB, zc, hip_offset=hips, pelvis_from_com=resA.q[:, :2], **lk)
     # pass B only gives the pelvis xy for the fine passes; part of its
     # targets are out of reach (the knee limit binds), so it is capped
     solver.max_iter, full_iter = COARSE_B_ITER, solver.max_iter
     resB = solver.solve_plan(planB, resA.q[0])
     solver.max_iter = full_iter
-    plan = gt.plan_gait(params, zc, hip_offset=hips)
+    plan = gt.plan_gait(params, zc, hip_offset=hips, **lk)
     pxy = np.stack([np.interp(plan.t, planB.t, resB.q[:, i]) for i in range(2)], axis=1)
-    plan = gt.with_pelvis_xy(plan, pxy, hips, 0.369, 0.370)
+    plan = gt.with_pelvis_xy(plan, pxy, hips, legs["thigh"], legs["shank"])
     res = solver.solve_plan(plan, resB.q[0])
-    plan = gt.with_pelvis_xy(plan, res.q[:, :2], hips, 0.369, 0.370)
+    plan = gt.with_pelvis_xy(plan, res.q[:, :2], hips, legs["thigh"], legs["shank"])
     res2 = solver.solve_plan(plan, q_init=res.q)
     change = float(np.abs(res2.q[:, :2] - res.q[:, :2]).max())
     info = {"com_height": zc, "pelvis_xy_change": change}
@@ -340,7 +342,7 @@ def solve_gait(robot: rb.Robot, params, coarse_dt: float = 0.02, zmp_passes: int
                                     x0=np.zeros((2, 3)))
         plan = _replace(plan, com=plan.com + dcom,
                         com_vel=plan.com_vel + np.gradient(dcom, params.dt, axis=0))
-        plan = gt.with_pelvis_xy(plan, res2.q[:, :2] + dcom, hips, 0.369, 0.370)
+        plan = gt.with_pelvis_xy(plan, res2.q[:, :2] + dcom, hips, legs["thigh"], legs["shank"])
         res_prev = res2
         res2 = solver.solve_plan(plan, q_init=res2.q)
         info["zmp_error_before"] = float(np.abs(err).max())
