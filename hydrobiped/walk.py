@@ -79,6 +79,7 @@ from numba import njit
 from . import gait as gt
 from . import ik as ikm
 from . import robot as rb
+from .joint_spec import AttachError
 from .robot_params import FallLimits, RobotParams, load_robot_params
 from .walk_balance import Balance, BalanceGains
 from .walk_refs import HIP_JOINTS, SERVO_JOINTS, WalkRefs, walk_references
@@ -363,6 +364,7 @@ class _Run:
     c_t: list
     c_list: list
     c_poly: list
+    hip_out_of_range: bool = False
 
 
 def _fallen(d, trunk_id: int, fall: FallLimits) -> bool:
@@ -407,11 +409,20 @@ def simulate(wp: WalkPlan, hip, d, progress=None, log=None, hooks: Sequence = ()
                     break
                 if progress is not None and k % 100 == 0:
                     progress(k / (n - 1))
+    except AttachError:     # a hydraulic hip left its linkage's working range: a fall
+        run.fell, run.fall_k, run.n_done, run.hip_out_of_range = True, k, k, True
+        _keep_contacts_before(run, k)
     except KeyboardInterrupt:
         run.interrupted, run.n_done = True, k          # row k may be incomplete
-        keep = sum(1 for tc in run.c_t if tc < k * DT - 1e-12)
-        run.c_t, run.c_list, run.c_poly = run.c_t[:keep], run.c_list[:keep], run.c_poly[:keep]
+        _keep_contacts_before(run, k)
     return run
+
+
+def _keep_contacts_before(run: _Run, k: int) -> None:
+    keep = sum(1 for tc in run.c_t if tc < k * DT - 1e-12)
+    run.c_t, run.c_list, run.c_poly = run.c_t[:keep], run.c_list[:keep], run.c_poly[:keep]
+
+
 
 
 def _hip_errors(wp: WalkPlan, R, n_done: int):

@@ -307,3 +307,12 @@ def test_log_grows_past_preallocation():
     _drive(h, 25)
     L = h.raw_log("left")
     assert L["t"].size == 25 and np.all(np.isfinite(L["tau"]))
+
+
+def test_hip_outside_its_working_range_ends_the_walk_as_a_fall():
+    """The attach kernel refuses a joint angle outside the four-bar's working
+    range; in the walk that is a fall (the hips were mounted 69 deg off, so
+    the standing pose is outside: fell at t = 0, nothing recorded)."""
+    hips = HydraulicHips("proposed", offset=math.radians(69.0))
+    r = walk.run_walk(steps=1, hip_actuator=hips)
+    assert r.fell and r.fall_time_s == 0.0 and r.time.size == 0
