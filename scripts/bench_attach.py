@@ -6,8 +6,9 @@ The robot (hydrobiped/models/wabian.xml) without gravity, both hip-pitch
 joints attached (robot_hip circuit, proposed controller, robot gains), the
 demand a 0.2 rad sine.  Prints medians over the repeats of: plain mj_step,
 mj_step with the two attached hips (one mjcb_control call, one compiled call
-for both), and, for comparison, the walk's existing fused hip step
-(HydraulicHips.torque, twice per step) on the same joint motion and demands.
+for both), and, for comparison, the walk's per-hip protocol
+(HydraulicHips.torque, twice per step: since issue 11 the same attach kernel,
+one joint per call) on the same joint motion and demands.
 The cost of the circuit and controller depends on what they do (pressure
 mode, relief valves), so compare figures from one run only.
 """
@@ -77,4 +78,4 @@ res = {f.__name__: statistics.median(f() for _ in range(args.repeats))
 print(f"plain mj_step                      {res['plain'] * 1e6:7.1f} us/step")
 print(f"mj_step + 2 attached hips          {res['attached'] * 1e6:7.1f} us/step "
       f"(hydraulics {1e6 * (res['attached'] - res['plain']):.1f} us)")
-print(f"walk's fused hip step, both hips   {res['fused_hips'] * 1e6:7.1f} us/step")
+print(f"HydraulicHips.torque, both hips    {res['fused_hips'] * 1e6:7.1f} us/step")
