@@ -247,14 +247,41 @@ def standing_com(robot: rb.Robot, pelvis_z: float, knee: float):
     d = m.createData()
     q = standing_guess(robot, pelvis_z, knee)
     # feet flat under the hips, pelvis height from the leg reach
-    thigh, shank = 0.369, 0.370
-    q[2] = -SOLE[2] + leg_reach(thigh, shank, knee) + 0.084
+    legs = leg_lengths(robot)
+    q[2] = -SOLE[2] + leg_reach(legs["thigh"], legs["shank"], knee) + legs["hip_drop"]
     h = knee / 2
     for s in rb.SIDES:
         q[robot.pin_q_index(f"{s}_hip_pitch")] = h
         q[robot.pin_q_index(f"{s}_ankle_pitch")] = knee - h
     com = pin.centerOfMass(m, d, q).copy()
     return q, com
+
+
+def _drop(m, parent: str, child: str) -> float:
+    """Length of the straight vertical chain of bodies from ``parent``'s
+    frame down to ``child``'s (their offsets along -z in the zero pose)."""
+    b, z = m.body(child).id, 0.0
+    while b != m.body(parent).id:
+        pos = m.body_pos[b]
+        if pos[0] != 0.0 or pos[1] != 0.0 or np.any(m.body_quat[b] != (1.0, 0.0, 0.0, 0.0)):
+            raise ValueError(f"MJCF: the leg from {parent} to {child} is not a straight "
+                             f"vertical chain (body {m.body(b).name})")
+        z += pos[2]
+        b = m.body_parentid[b]
+    return -z
+
+
+def leg_lengths(robot: rb.Robot, side: str = "left") -> dict:
+    """Leg segment lengths read from the MJCF (m): ``thigh`` (hip pitch to
+    knee), ``shank`` (knee to ankle pitch) and ``hip_drop`` (pelvis origin
+    down to the hip centre)."""
+    m = robot.mj_model
+
+    def body_of(joint):
+        return m.body(m.jnt_bodyid[m.joint(f"{side}_{joint}").id]).name
+    return {"thigh": _drop(m, body_of("hip_pitch"), body_of("knee")),
+            "shank": _drop(m, body_of("knee"), body_of("ankle_pitch")),
+            "hip_drop": -float(m.body_pos[m.body(body_of("hip_yaw")).id][2])}
 
 
 COARSE_B_ITER = 8   # iteration cap of the second coarse pass (see solve_gait)
@@ -279,21 +306,23 @@ def solve_gait(robot: rb.Robot, params, coarse_dt: float = 0.02, zmp_passes: int
     off = q_st[:2] - com_st[:2]
     solver = WholeBodyIK(robot)
     hips = hip_offsets(robot)
+    legs = leg_lengths(robot)
+    lk = {"thigh": legs["thigh"], "shank": legs["shank"]}
     pA = _replace(params, dt=coarse_dt, knee_min=max(params.knee_min, np.deg2rad(12)))
-    planA = gt.plan_gait(pA, zc, hip_offset=hips, com_offset_xy=-off)
+    planA = gt.plan_gait(pA, zc, hip_offset=hips, com_offset_xy=-off, **lk)
     resA = solver.solve_plan(planA)
     pB = _replace(params, dt=coarse_dt)
-    planB = gt.plan_gait(pB, zc, hip_offset=hips, pelvis_from_com=resA.q[:, :2])
+    planB = gt.plan_gait(pB, zc, hip_offset=hips, pelvis_from_com=resA.q[:, :2], **lk)
     # pass B only gives the pelvis xy for the fine passes; part of its
     # targets are out of reach (the knee limit binds), so it is capped
     solver.max_iter, full_iter = COARSE_B_ITER, solver.max_iter
     resB = solver.solve_plan(planB, resA.q[0])
     solver.max_iter = full_iter
-    plan = gt.plan_gait(params, zc, hip_offset=hips)
+    plan = gt.plan_gait(params, zc, hip_offset=hips, **lk)
     pxy = np.stack([np.interp(plan.t, planB.t, resB.q[:, i]) for i in range(2)], axis=1)
-    plan = gt.with_pelvis_xy(plan, pxy, hips, 0.369, 0.370)
+    plan = gt.with_pelvis_xy(plan, pxy, hips, legs["thigh"], legs["shank"])
     res = solver.solve_plan(plan, resB.q[0])
-    plan = gt.with_pelvis_xy(plan, res.q[:, :2], hips, 0.369, 0.370)
+    plan = gt.with_pelvis_xy(plan, res.q[:, :2], hips, legs["thigh"], legs["shank"])
     res2 = solver.solve_plan(plan, q_init=res.q)
     change = float(np.abs(res2.q[:, :2] - res.q[:, :2]).max())
     info = {"com_height": zc, "pelvis_xy_change": change}
@@ -313,7 +342,7 @@ def solve_gait(robot: rb.Robot, params, coarse_dt: float = 0.02, zmp_passes: int
                                     x0=np.zeros((2, 3)))
         plan = _replace(plan, com=plan.com + dcom,
                         com_vel=plan.com_vel + np.gradient(dcom, params.dt, axis=0))
-        plan = gt.with_pelvis_xy(plan, res2.q[:, :2] + dcom, hips, 0.369, 0.370)
+        plan = gt.with_pelvis_xy(plan, res2.q[:, :2] + dcom, hips, legs["thigh"], legs["shank"])
         res_prev = res2
         res2 = solver.solve_plan(plan, q_init=res2.q)
         info["zmp_error_before"] = float(np.abs(err).max())
