@@ -64,6 +64,8 @@ import mujoco
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+from . import disturbance as dist
+from . import footsteps as fs
 from . import gait as gt
 from . import ik as ikm
 from . import robot as rb
@@ -214,6 +216,12 @@ class WalkResult:
     contacts: list | None = field(default=None, repr=False)
     support_polygon: list | None = field(default=None, repr=False)
     process_time_s: float = 0.0      # CPU time of the whole run (plan + sim)
+    # issue 15 (footsteps.py, disturbance.py): fall cause, per-step
+    # touchdowns, the push arrow series for the recording
+    fall_cause: str | None = None
+    fall_detail: str = ""
+    touchdowns: list | None = field(default=None, repr=False)
+    push: dict | None = field(default=None, repr=False)
 
     def summary(self) -> dict:
         keys = ("fell", "fall_time_s", "steps_planned", "steps_completed",
@@ -221,7 +229,7 @@ class WalkResult:
                 "realtime_factor", "hip_pitch_max_err_deg", "hip_pitch_rms_err_deg",
                 "knee_stance_max_flexion_deg", "knee_max_flexion_incl_toe_off_deg",
                 "ik_max_pos_residual_m", "ik_max_rot_residual_rad", "total_mass_kg",
-                "interrupted")
+                "interrupted", "fall_cause", "fall_detail")
         return {k: getattr(self, k) for k in keys}
 
 
@@ -302,7 +310,8 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
              progress: Callable[[float], None] | None = None,
              log: Callable[[dict], None] | None = None,
              params: gt.GaitParams | None = None,
-             gains: BalanceGains | None = None) -> WalkResult:
+             gains: BalanceGains | None = None,
+             pushes=()) -> WalkResult:
     """Plan, solve the IK and simulate a straight walk; return a WalkResult.
 
     ``seed`` seeds a tiny (1e-4 rad) perturbation of the initial joint angles
@@ -311,6 +320,7 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
     every physics step with a small dict (t, hip theta/demand/torque, foot
     forces).  A KeyboardInterrupt during the simulation loop stops it and
     returns what ran (``interrupted=True``); one during planning propagates.
+    ``pushes``: disturbance.Push forces on the pelvis (``walk --push``).
     """
     wall0 = time.perf_counter()
     cpu0 = time.process_time()
@@ -391,6 +401,9 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
     trunk_id = robot.body_id("trunk")
     pelvis_id = robot.body_id(rb.PELVIS_BODY)
     pyr = np.arange(4)   # pyramidal cone, condim 3: 4 rows per contact
+    # -- issue 15 hooks: fall cause (footsteps.py), pushes (disturbance.py)
+    fallmon = fs.FallMonitor(trunk_id, sole_sid, foot_plan, support)
+    push = dist.PushSchedule(pushes, DT)
 
     # ---- initial state
     mujoco.mj_resetData(m, d)
@@ -515,10 +528,11 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
             if log is not None:
                 log({"t": t, "hip_theta": rec_ha[k].copy(), "hip_demand": rec_hd[k].copy(),
                      "hip_torque": rec_ht[k].copy(), "foot_force": rec_f[k].copy()})
+            if push:
+                push.apply(d, pelvis_id, k)      # issue 15 hook
             mujoco.mj_step(m, d)
             if k % 10 == 0:
-                tilt = np.arccos(min(max(d.xmat[trunk_id][8], -1.0), 1.0))
-                if qpos[2] < FALL_PELVIS_Z or tilt > FALL_TILT or not np.isfinite(qpos[2]):
+                if fallmon.check(k, d, rec_f[k]) is not None:   # issue 15 hook
                     fell, fall_k = True, k
                     break
                 if progress is not None and k % 100 == 0:
@@ -536,7 +550,8 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
     t_end = n_done * DT
     sl = slice(0, n_done)
     # ---- figures
-    steps_completed = sum(1 for st in plan.footsteps if st.t_land + params.double_support <= t_end)
+    steps_completed, touchdowns = fs.count_steps(m, t_sim[sl], rec_q[sl], rec_f[sl], plan,
+                                                 dict(zip(rb.SIDES, sole_sid)))  # issue 15
     com0 = rec_com[0, 0]
     distance = float(rec_com[max(n_done - 1, 0), 0] - com0)
     walking = (t_sim[sl] >= params.start_time)
@@ -563,4 +578,6 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
         zmp_ref=zmp_ref[sl], com=rec_com[sl], com_ref=com_ref[sl],
         score_start_s=float(params.start_time), interrupted=interrupted,
         t_contacts=np.array(c_t), contacts=c_list, support_polygon=c_poly,
-        process_time_s=cpu)
+        process_time_s=cpu, fall_cause=fallmon.cause, fall_detail=fallmon.detail,
+        touchdowns=[td.as_dict() for td in touchdowns],
+        push=push.arrow_series(t_sim[sl], rec_q[sl, :3]) if push else None)
