@@ -42,6 +42,32 @@ def add_arguments(p):
                    help="seed of the sensor noise and the initial-pose perturbation, >= 0 "
                         "(default 0)")
     p.add_argument("--quiet", action="store_true", help="no progress output")
+    add_robustness_arguments(p)     # issue 15
+
+
+def _push(text: str):
+    """argparse type of --push: a disturbance.Push (one-line error)."""
+    import argparse
+    from .disturbance import parse_push
+    try:
+        return parse_push(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e).removeprefix("--push ")) from None
+
+
+def add_robustness_arguments(p):
+    """Issue 15's options (pushes)."""
+    p.add_argument("--push", type=_push, action="append", default=[], metavar="T:FX:FY:DUR",
+                   help="push the pelvis with FX, FY newtons (world x forward, y left) for "
+                        "DUR s from time T s; repeatable (forces of overlapping pushes add)")
+
+
+def _check_pushes(args):
+    from .gait import GaitParams
+    g = GaitParams(steps=args.steps, step_time=args.step_time)
+    for p in args.push:
+        if p.t_s >= g.duration:
+            raise UserError(f"--push at T = {p.t_s:g} s: the walk ends at {g.duration:.2f} s")
 
 
 # options that only the hydraulic hips use
@@ -57,6 +83,7 @@ def _check(args):
         raise UserError(f"--step-length must be within 0..0.5 m, got {args.step_length}")
     if not (0.5 <= args.step_time <= 3.0):
         raise UserError(f"--step-time must be within 0.5..3.0 s, got {args.step_time}")
+    _check_pushes(args)
     rec = None if args.no_record or not args.record else Path(args.record)
     if rec is not None and not rec.parent.resolve().is_dir():
         raise UserError(f"--record {rec}: directory {rec.parent} does not exist")
@@ -86,7 +113,20 @@ def walk_summary(res, controller: str, hips: str) -> dict:
         "controller": controller if hips == "hydraulic" else "servo",
         "fall_time_s": s["fall_time_s"],
     }
+    out.update(robustness_summary(res))     # issue 15
     return out
+
+
+def robustness_summary(res) -> dict:
+    """Fall cause, footstep placement errors (footsteps.py) and pushes."""
+    td = getattr(res, "touchdowns", None) or []
+    err = [t["error_m"] for t in td if t["error_m"] is not None]
+    werr = [t["world_error_m"] for t in td if t["world_error_m"] is not None]
+    return {"fall_cause": getattr(res, "fall_cause", None),
+            "fall_detail": getattr(res, "fall_detail", ""),
+            "footstep_error_max_m": float(max(err)) if err else None,
+            "footstep_world_error_max_m": float(max(werr)) if werr else None,
+            "pushes": list(getattr(res, "pushes_applied", None) or [])}
 
 
 def walk_actuation(res, hips_obj, model) -> dict:
@@ -178,7 +218,7 @@ def build_runlog(res, hips_obj, summary: dict, meta: dict, window_start: float):
         joints[f"{side}_hip_pitch"] = j
     robot = {"mjcf": str(SCENE_PATH), "qpos": res.qpos, "t3d": res.time,
              "zmp": res.zmp, "joint_series": walk_joint_series(res, SCENE_PATH)}
-    for key in ("contacts", "support_polygon", "t_contacts"):
+    for key in ("contacts", "support_polygon", "t_contacts", "push"):
         if getattr(res, key, None) is not None:
             robot[key] = getattr(res, key)
     return RunLog(kind="walk", t=res.time.copy(), joints=joints,
@@ -214,7 +254,7 @@ def run(args) -> int:
         from . import recording  # noqa: F401  (import rerun before the run, not after)
     res = wk.run_walk(steps=args.steps, step_length=args.step_length,
                       step_time=args.step_time, hip_actuator=hips, seed=args.seed,
-                      progress=progress)    # Ctrl-C: returns the partial walk
+                      progress=progress, pushes=args.push)    # Ctrl-C: partial walk
     prog.close()
     interrupted = bool(getattr(res, "interrupted", False))
     summary = walk_summary(res, args.controller, args.hips)
@@ -294,4 +334,5 @@ def _print_table(s: dict) -> None:
     for a, b in rows:
         print(f"{a:<{w}}  {b}")
     if math.isfinite(s.get("fall_time_s") or math.nan):
-        print(f"fell at t = {s['fall_time_s']:.2f} s")
+        print(f"fell at t = {s['fall_time_s']:.2f} s: {s.get('fall_cause')} "
+              f"({s.get('fall_detail')})")

@@ -804,6 +804,8 @@ def record_run(log: RunLog, path, *, pose_rate_hz: float = 50.0,
                     w.robot_frames(t[s2], zmp=_pick(None if z is None else np.asarray(z), s2, n),
                                    support=_pick(robot.get("support_polygon"), s2, n),
                                    contacts=_pick(robot.get("contacts"), s2, n))
+                from .recording_push import send_push   # issue 15: push arrow
+                send_push(w.rec, robot.get("push"))
             elif log.kind == "bench" and log.joints:
                 j0 = next(iter(log.joints.values()))
                 sel = _downsample(t, pose_rate_hz)

@@ -222,6 +222,7 @@ class WalkResult:
     fall_detail: str = ""
     touchdowns: list | None = field(default=None, repr=False)
     push: dict | None = field(default=None, repr=False)
+    pushes_applied: list = field(default_factory=list)
 
     def summary(self) -> dict:
         keys = ("fell", "fall_time_s", "steps_planned", "steps_completed",
@@ -580,4 +581,5 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
         t_contacts=np.array(c_t), contacts=c_list, support_polygon=c_poly,
         process_time_s=cpu, fall_cause=fallmon.cause, fall_detail=fallmon.detail,
         touchdowns=[td.as_dict() for td in touchdowns],
-        push=push.arrow_series(t_sim[sl], rec_q[sl, :3]) if push else None)
+        push=push.arrow_series(t_sim[sl], rec_q[sl, :3]) if push else None,
+        pushes_applied=push.describe())

@@ -18,7 +18,7 @@ LAYERS = {
                 "joint_spec", "joint_kernel", "mjcf_joints"},
     "analysis": {"diagnose", "study", "calibration", "noise_model", "diagnose_fit",
                  "diagnose_search", "diagnose_report"},
-    "presentation": {"recording", "review", "plots", "live"},
+    "presentation": {"recording", "review", "plots", "live", "recording_push"},
 }
 ORDER = ["base", "control", "analysis", "presentation", "cli"]
 
