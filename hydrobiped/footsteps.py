@@ -2,10 +2,15 @@
 
 **Steps.** A planned footstep counts as completed when its swing foot
 
-1. unloads during the step (normal force below ``F_OFF`` = 20 N at some
-   time between its planned lift-off and its planned landing), then
-2. touches down (force rises above ``F_ON`` = 50 N) before the next planned
-   lift-off of that foot, and
+1. unloads during the step (normal force below ``F_OFF`` = 20 N for
+   ``SWING_MIN_S`` = 30 ms without a break, starting between its planned
+   lift-off and its planned landing: the hydraulic-hip walk's feet bounce,
+   a toe that leaves the floor for a few ms at toe-off and drops back is
+   not a swing), then
+2. touches down (force rises above ``F_ON`` = 50 N) after that and after
+   the planned mid swing (a scuff early in the swing that lifts off again
+   is not the step's touchdown; one that stays down is, and is then judged
+   by where it is) before the next planned lift-off of that foot, and
 3. lands within ``TOL_M`` = 5 cm (horizontal distance) of the planned
    footstep *relative to the stance foot*: the vector, in the stance
    foot's own (yawed) frame, from the stance sole site at mid swing (that
@@ -52,6 +57,7 @@ F_ON = 50.0          # N, touchdown
 F_OFF = 20.0         # N, foot unloaded (swing)
 TOL_M = 0.05         # m, touchdown within this of the planned footstep
 SETTLE_S = 0.12      # s, after touchdown: foot flat (heel roll time)
+SWING_MIN_S = 0.03   # s, the foot unloaded at least this long: a swing
 FALL_PELVIS_Z = 0.55           # m
 FALL_TILT = math.radians(35.0)  # rad
 FOOT_OFF_M = 0.15              # m
@@ -85,15 +91,24 @@ def _in_frame(v: np.ndarray, yaw: float) -> np.ndarray:
     return np.array([c * v[0] + s * v[1], -s * v[0] + c * v[1]])
 
 
-def _touchdown_index(force: np.ndarray, k_lift: int, k_land: int, k_end: int) -> int | None:
-    """First sample in [.., k_end) at which ``force`` rises above F_ON after
-    having been below F_OFF somewhere in [k_lift, k_land); None if not."""
+def _touchdown_index(force: np.ndarray, k_lift: int, k_land: int, k_end: int,
+                     n_low: int = 1) -> int | None:
+    """First sample in [.., k_end), not before the middle of [k_lift,
+    k_land), at which ``force`` is above F_ON after a run of ``n_low``
+    samples below F_OFF that starts in [k_lift, k_land); None if not."""
     if k_lift >= len(force):
         return None
-    low = np.flatnonzero(force[k_lift:min(k_land, len(force))] < F_OFF)
-    if not low.size:
+    low = force[k_lift:min(k_end, len(force))] < F_OFF
+    if n_low > 1:       # low[i]: samples i .. i + n_low - 1 all below F_OFF
+        c = np.r_[0, np.cumsum(low)]
+        low = np.zeros(len(low), bool)
+        m = len(c) - n_low
+        if m > 0:
+            low[:m] = (c[n_low:n_low + m] - c[:m]) == n_low
+    start = np.flatnonzero(low[:max(k_land - k_lift, 0)])
+    if not start.size:
         return None
-    k0 = k_lift + int(low[0])
+    k0 = max(k_lift + int(start[0]) + n_low - 1, (k_lift + k_land) // 2)
     up = np.flatnonzero(force[k0:min(k_end, len(force))] > F_ON)
     return k0 + int(up[0]) if up.size else None
 
@@ -117,7 +132,8 @@ def count_steps(m, time: np.ndarray, qpos: np.ndarray, foot_force: np.ndarray,
         nxt = [s2.t_lift for s2 in steps if s2.side == st.side and s2.t_lift > st.t_lift]
         t_end = nxt[0] if nxt else st.t_land + plan.params.step_time
         k_lift, k_land = (int(round(x / dt)) for x in (st.t_lift, st.t_land))
-        k = _touchdown_index(foot_force[:, col[st.side]], k_lift, k_land, int(round(t_end / dt)))
+        k = _touchdown_index(foot_force[:, col[st.side]], k_lift, k_land, int(round(t_end / dt)),
+                             max(int(round(SWING_MIN_S / dt)), 1))
         if k is None or k + int(round(SETTLE_S / dt)) >= n:
             out.append(Touchdown(st.index, st.side, st.t_land, None if k is None
                                  else float(time[k]), None, None, False))

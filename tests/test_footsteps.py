@@ -29,6 +29,15 @@ def test_touchdown_index():
     assert fs._touchdown_index(f, 0, 5, 9) == 6
     assert fs._touchdown_index(f, 0, 2, 9) is None        # never unloaded in the window
     assert fs._touchdown_index(f, 0, 5, 6) is None        # no touchdown before the end
+    # a 1-sample dip at toe-off is not a swing when 2 low samples are asked for
+    g = np.array([300, 10, 300, 300, 10, 10, 10, 60, 300], float)
+    assert fs._touchdown_index(g, 0, 5, 9, n_low=1) == 2
+    assert fs._touchdown_index(g, 0, 5, 9, n_low=2) == 7
+    assert fs._touchdown_index(g, 0, 5, 9, n_low=4) is None
+    # a scuff early in the swing (down at 4, up again) is not the touchdown
+    h = np.array([300, 0, 0, 0, 300, 0, 0, 0, 0, 0, 300], float)
+    assert fs._touchdown_index(h, 0, 10, 11, n_low=2) == 10
+    assert fs._touchdown_index(h, 0, 6, 11, n_low=2) == 4     # down at mid swing
 
 
 def test_perfect_walk_counts_every_step(planned):
