@@ -84,11 +84,22 @@ def test_short_hydraulic_walk_tracking(hyd_walk):
     1.6 deg is missed (test_short_walk_meets_paper_hip_error, strict xfail)."""
     _, r = hyd_walk
     assert not r.fell
-    assert r.steps_completed == STEPS
+    # every planned step touched down (footsteps.py, from the contacts; the
+    # 5 cm placement count is test_short_hydraulic_walk_places_every_step)
+    assert len(r.touchdowns) == STEPS
+    assert all(t["t_touch_s"] is not None for t in r.touchdowns)
     for s in ("left", "right"):
         assert r.hip_pitch_max_err_deg[s] < 10.5
         assert r.hip_pitch_rms_err_deg[s] < 3.5
     assert r.knee_stance_max_flexion_deg < 10.0       # stretched knee
+
+
+@pytest.mark.xfail(reason="issue 15: steps counted from contacts within 5 cm of the plan "
+                          "(footsteps.py): 2 / 4 (steps 1 and 3 land 5.2 and 7.1 cm off, "
+                          "relative to the stance foot)", strict=True)
+def test_short_hydraulic_walk_places_every_step(hyd_walk):
+    _, r = hyd_walk
+    assert r.steps_completed == STEPS
 
 
 @pytest.mark.xfail(reason="realistic hips track to 7.8 / 9.1 deg on this walk (legacy torque "
@@ -184,7 +195,9 @@ def test_20_step_hydraulic_walk_proposed():
     hips = HydraulicHips("proposed", seed=0, n_steps=20 * 960 + 4000)
     r = walk.run_walk(steps=20, hip_actuator=hips, seed=0)
     assert not r.fell, f"fell at {r.fall_time_s} s"
-    assert r.steps_completed == 20
+    # every planned step touched down (from the contacts); the 5 cm
+    # placement count (14 / 20 measured) is a strict xfail below
+    assert sum(t["t_touch_s"] is not None for t in r.touchdowns) == 20
     for s in ("left", "right"):
         assert r.hip_pitch_max_err_deg[s] < 10.0
         assert r.hip_pitch_rms_err_deg[s] < 3.3
@@ -275,3 +288,12 @@ def test_log_grows_past_preallocation():
     _drive(h, 25)
     L = h.raw_log("left")
     assert L["t"].size == 25 and np.all(np.isfinite(L["tau"]))
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(reason="issue 15: the 20-step proposed walk places 14 / 20 steps within 5 cm "
+                          "of the plan (relative to the stance foot; worst 12.9 cm)", strict=True)
+def test_20_step_hydraulic_walk_places_every_step():
+    hips = HydraulicHips("proposed", seed=0, n_steps=20 * 960 + 4000)
+    r = walk.run_walk(steps=20, hip_actuator=hips, seed=0)
+    assert r.steps_completed == 20
