@@ -31,9 +31,12 @@ CASES = {
 def hips_for(name, seed, steps):
     if name == "servo":
         return wk.ServoHipActuator()
-    from hydrobiped.hydraulic_hip import HydraulicHips, load_robot_controller_params
-    return HydraulicHips(name, seed=seed, controller_params=load_robot_controller_params(None),
-                         n_steps=int(steps * 960) + 4000)
+    from hydrobiped.hydraulic_hip import (HydraulicHips, load_robot_controller_params,
+                                          robot_hip_model_path)
+    from hydrobiped.params import load_model
+    return HydraulicHips(name, model=load_model(robot_hip_model_path()), seed=seed,
+                         controller_params=load_robot_controller_params(None),
+                         n_steps=int(steps * 960) + 4000)   # as `hydrobiped walk` builds them
 
 
 def main():
@@ -48,14 +51,15 @@ def main():
         t0 = time.perf_counter()
         r = wk.run_walk(steps=a.steps, hip_actuator=hips_for(a.hips, a.seed, a.steps),
                         seed=a.seed, pushes=CASES[name])
+        td = sum(t["t_touch_s"] is not None for t in r.touchdowns)
         row = {"case": name, "fell": r.fell, "fall_time_s": r.fall_time_s,
-               "fall_cause": r.fall_cause, "steps": r.steps_completed,
+               "fall_cause": r.fall_cause, "steps": r.steps_completed, "touchdowns": td,
                "hip_max_err_deg": max(r.hip_pitch_max_err_deg.values()),
                "knee_stance_deg": r.knee_stance_max_flexion_deg,
                "wall_s": time.perf_counter() - t0}
         rows.append(row)
         print(f"{a.hips:9s} {name:12s} fell={str(r.fell):5s} t={r.fall_time_s} "
-              f"cause={r.fall_cause} steps={r.steps_completed}/{a.steps} "
+              f"cause={r.fall_cause} steps={r.steps_completed}/{a.steps} touchdowns={td} "
               f"hip={row['hip_max_err_deg']:.2f} deg knee={row['knee_stance_deg']:.1f} deg "
               f"({row['wall_s']:.0f} s)", flush=True)
     print(json.dumps(rows))

@@ -56,3 +56,19 @@ def test_walk_with_pushes_json_and_recording(tmp_path, capsys):
     assert main(argv + ["--no-record"]) == 0
     again = json.loads(capsys.readouterr().out)
     assert again["distance_m"] == out["distance_m"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("push", ["3.5:40:0:0.1", "4.02:40:0:0.1", "3.5:0:30:0.1"],
+                         ids=["40N-x-single-support", "40N-x-double-support", "30N-y"])
+def test_proposed_walk_survives_issue_15_pushes(push):
+    """Issue 15, item 2, on an 8-step walk (push during step 3): measured no
+    fall and 8 / 8 touchdowns for each (scripts/robustness_pushes.py)."""
+    from hydrobiped import walk as wk
+    from hydrobiped.disturbance import parse_push
+    from hydrobiped.hydraulic_hip import HydraulicHips, load_robot_controller_params
+    hips = HydraulicHips("proposed", controller_params=load_robot_controller_params(None),
+                         n_steps=8 * 960 + 4000)
+    r = wk.run_walk(steps=8, hip_actuator=hips, pushes=[parse_push(push)])
+    assert not r.fell, f"fell at {r.fall_time_s} s: {r.fall_cause}"
+    assert sum(t["t_touch_s"] is not None for t in r.touchdowns) == 8
