@@ -56,10 +56,27 @@ def _push(text: str):
 
 
 def add_robustness_arguments(p):
-    """Issue 15's options (pushes)."""
+    """Issue 15's options (pushes, terrain)."""
     p.add_argument("--push", type=_push, action="append", default=[], metavar="T:FX:FY:DUR",
                    help="push the pelvis with FX, FY newtons (world x forward, y left) for "
                         "DUR s from time T s; repeatable (forces of overlapping pushes add)")
+    p.add_argument("--slope", type=float, default=0.0, metavar="DEG",
+                   help="ground slope from the first footstep on, deg (> 0 uphill; within "
+                        "+-10; default 0)")
+    p.add_argument("--step-height", type=float, default=0.0, metavar="M",
+                   help="a single step of M metres (> 0 up) at the fourth footstep's heel "
+                        "(within +-0.1; default 0)")
+
+
+def walk_terrain(args):
+    """The terrain.Terrain of --slope / --step-height (None: flat)."""
+    from .terrain import Terrain
+    for name, v, lim in (("--slope", args.slope, 10.0), ("--step-height", args.step_height, 0.1)):
+        if not (math.isfinite(v) and abs(v) <= lim):
+            raise UserError(f"{name} must be within -{lim:g}..{lim:g}, got {v:g}")
+    if args.slope == 0.0 and args.step_height == 0.0:
+        return None
+    return Terrain.for_walk(args.slope, args.step_height, args.step_length)
 
 
 def _check_pushes(args):
@@ -84,6 +101,7 @@ def _check(args):
     if not (0.5 <= args.step_time <= 3.0):
         raise UserError(f"--step-time must be within 0.5..3.0 s, got {args.step_time}")
     _check_pushes(args)
+    args.terrain = walk_terrain(args)
     rec = None if args.no_record or not args.record else Path(args.record)
     if rec is not None and not rec.parent.resolve().is_dir():
         raise UserError(f"--record {rec}: directory {rec.parent} does not exist")
@@ -126,7 +144,8 @@ def robustness_summary(res) -> dict:
             "fall_detail": getattr(res, "fall_detail", ""),
             "footstep_error_max_m": float(max(err)) if err else None,
             "footstep_world_error_max_m": float(max(werr)) if werr else None,
-            "pushes": list(getattr(res, "pushes_applied", None) or [])}
+            "pushes": list(getattr(res, "pushes_applied", None) or []),
+            "terrain": getattr(res, "terrain", None)}
 
 
 def walk_actuation(res, hips_obj, model) -> dict:
@@ -254,7 +273,8 @@ def run(args) -> int:
         from . import recording  # noqa: F401  (import rerun before the run, not after)
     res = wk.run_walk(steps=args.steps, step_length=args.step_length,
                       step_time=args.step_time, hip_actuator=hips, seed=args.seed,
-                      progress=progress, pushes=args.push)    # Ctrl-C: partial walk
+                      progress=progress, pushes=args.push,
+                      terrain=args.terrain)    # Ctrl-C: returns the partial walk
     prog.close()
     interrupted = bool(getattr(res, "interrupted", False))
     summary = walk_summary(res, args.controller, args.hips)

@@ -381,11 +381,12 @@ def pelvis_height(p: GaitParams, pelvis_xy: np.ndarray, pelvis_rot: np.ndarray,
 
 def plan_gait(p: GaitParams, com_height: float, pelvis_from_com=None,
               hip_offset=None, thigh: float = 0.369, shank: float = 0.370,
-              com_offset_xy=(0.0, 0.0)) -> GaitPlan:
+              com_offset_xy=(0.0, 0.0), ground=None) -> GaitPlan:
     """Plan everything except the pelvis horizontal position, which the IK
     obtains from the CoM target.  ``pelvis_from_com`` (n, 2) is the pelvis xy
     expected for the CoM plan (from a previous IK pass); if None the pelvis is
-    assumed at ``com - com_offset_xy``."""
+    assumed at ``com - com_offset_xy``.  ``ground``: a terrain.Terrain (the
+    feet follow it; None: flat floor)."""
     n = int(round(p.duration / p.dt)) + 1
     t = np.arange(n) * p.dt
     steps = plan_footsteps(p)
@@ -393,6 +394,8 @@ def plan_gait(p: GaitParams, com_height: float, pelvis_from_com=None,
     foot_pos = {s: feet[s][0] for s in feet}
     foot_pitch = {s: feet[s][1] for s in feet}
     foot_rot = {s: _rot_y_batch(feet[s][1]) for s in feet}
+    if ground is not None:      # issue 15 hook: terrain.py
+        foot_pos, foot_rot = ground.adapt_feet(t, steps, foot_pos, foot_pitch)
     # toe joint keeps the toe segment flat while the heel is up (pitch > 0)
     toe = {s: np.maximum(foot_pitch[s], 0.0) * feet[s][2] for s in feet}
     contact = {s: feet[s][2] for s in feet}

@@ -260,7 +260,8 @@ def standing_com(robot: rb.Robot, pelvis_z: float, knee: float):
 COARSE_B_ITER = 8   # iteration cap of the second coarse pass (see solve_gait)
 
 
-def solve_gait(robot: rb.Robot, params, coarse_dt: float = 0.02, zmp_passes: int | None = None):
+def solve_gait(robot: rb.Robot, params, coarse_dt: float = 0.02, zmp_passes: int | None = None,
+               ground=None):
     """Gait plan + IK for ``params`` (a GaitParams).
 
     The pelvis height plan needs the pelvis horizontal trajectory, which the
@@ -280,16 +281,16 @@ def solve_gait(robot: rb.Robot, params, coarse_dt: float = 0.02, zmp_passes: int
     solver = WholeBodyIK(robot)
     hips = hip_offsets(robot)
     pA = _replace(params, dt=coarse_dt, knee_min=max(params.knee_min, np.deg2rad(12)))
-    planA = gt.plan_gait(pA, zc, hip_offset=hips, com_offset_xy=-off)
+    planA = gt.plan_gait(pA, zc, hip_offset=hips, com_offset_xy=-off, ground=ground)
     resA = solver.solve_plan(planA)
     pB = _replace(params, dt=coarse_dt)
-    planB = gt.plan_gait(pB, zc, hip_offset=hips, pelvis_from_com=resA.q[:, :2])
+    planB = gt.plan_gait(pB, zc, hip_offset=hips, pelvis_from_com=resA.q[:, :2], ground=ground)
     # pass B only gives the pelvis xy for the fine passes; part of its
     # targets are out of reach (the knee limit binds), so it is capped
     solver.max_iter, full_iter = COARSE_B_ITER, solver.max_iter
     resB = solver.solve_plan(planB, resA.q[0])
     solver.max_iter = full_iter
-    plan = gt.plan_gait(params, zc, hip_offset=hips)
+    plan = gt.plan_gait(params, zc, hip_offset=hips, ground=ground)
     pxy = np.stack([np.interp(plan.t, planB.t, resB.q[:, i]) for i in range(2)], axis=1)
     plan = gt.with_pelvis_xy(plan, pxy, hips, 0.369, 0.370)
     res = solver.solve_plan(plan, resB.q[0])

@@ -223,6 +223,7 @@ class WalkResult:
     touchdowns: list | None = field(default=None, repr=False)
     push: dict | None = field(default=None, repr=False)
     pushes_applied: list = field(default_factory=list)
+    terrain: dict | None = None      # terrain.Terrain fields, None: flat floor
 
     def summary(self) -> dict:
         keys = ("fell", "fall_time_s", "steps_planned", "steps_completed",
@@ -312,7 +313,7 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
              log: Callable[[dict], None] | None = None,
              params: gt.GaitParams | None = None,
              gains: BalanceGains | None = None,
-             pushes=()) -> WalkResult:
+             pushes=(), terrain=None) -> WalkResult:
     """Plan, solve the IK and simulate a straight walk; return a WalkResult.
 
     ``seed`` seeds a tiny (1e-4 rad) perturbation of the initial joint angles
@@ -321,7 +322,8 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
     every physics step with a small dict (t, hip theta/demand/torque, foot
     forces).  A KeyboardInterrupt during the simulation loop stops it and
     returns what ran (``interrupted=True``); one during planning propagates.
-    ``pushes``: disturbance.Push forces on the pelvis (``walk --push``).
+    ``pushes``: disturbance.Push forces on the pelvis (``walk --push``);
+    ``terrain``: a terrain.Terrain (``walk --slope`` / ``--step-height``).
     """
     wall0 = time.perf_counter()
     cpu0 = time.process_time()
@@ -329,10 +331,10 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
     gains = gains if gains is not None else balance_gains_for(hip)
     if params is None:
         params = gt.GaitParams(steps=steps, step_length=step_length, step_time=step_time)
-    robot = rb.load_robot()
+    robot = rb.load_robot() if terrain is None else terrain.robot()      # issue 15 hook
     m = robot.mj_model
     d = mujoco.MjData(m)
-    plan, ikres, info = ikm.solve_gait(robot, params)
+    plan, ikres, info = ikm.solve_gait(robot, params, ground=terrain)
     omega = float(np.sqrt(gt.G / info["com_height"]))
 
     # ---- joint references at 1 kHz (cubic spline through the IK samples)
@@ -582,4 +584,5 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
         process_time_s=cpu, fall_cause=fallmon.cause, fall_detail=fallmon.detail,
         touchdowns=[td.as_dict() for td in touchdowns],
         push=push.arrow_series(t_sim[sl], rec_q[sl, :3]) if push else None,
-        pushes_applied=push.describe())
+        pushes_applied=push.describe(),
+        terrain=None if terrain is None else dataclasses.asdict(terrain))
