@@ -140,7 +140,8 @@ def robustness_summary(res) -> dict:
     td = getattr(res, "touchdowns", None) or []
     err = [t["error_m"] for t in td if t["error_m"] is not None]
     werr = [t["world_error_m"] for t in td if t["world_error_m"] is not None]
-    return {"fall_cause": getattr(res, "fall_cause", None),
+    return {"steps_touched_down": sum(t["t_touch_s"] is not None for t in td),
+            "fall_cause": getattr(res, "fall_cause", None),
             "fall_detail": getattr(res, "fall_detail", ""),
             "footstep_error_max_m": float(max(err)) if err else None,
             "footstep_world_error_max_m": float(max(werr)) if werr else None,

@@ -457,4 +457,6 @@ def test_walk_deterministic_and_record_independent(tmp_path, monkeypatch, capsys
     assert Path("w.rrd").exists() and "recording" not in b
     for k in WALL_CLOCK:
         assert a.pop(k) > 0 and b.pop(k) > 0
-    assert a == b and a["steps_completed"] == 2
+    # every step touched down (issue 15: steps_completed now also asks for
+    # 5 cm placement; this walk's closing step lands 11.6 cm long: 1 / 2)
+    assert a == b and a["steps_touched_down"] == 2

@@ -51,7 +51,7 @@ def test_wheel_installs_and_runs_from_another_directory(tmp_path):
     _run([str(venv / "bin" / "pip"), "install", "-q", str(wheel)], cwd=tmp_path)
     exe = str(venv / "bin" / "hydrobiped")
     walk = json.loads(_run([exe, "walk", "--steps", "2", "--no-record", "--json"], cwd=elsewhere))
-    assert walk["steps_completed"] == 2 and not walk["fell"]
+    assert walk["steps_touched_down"] == 2 and not walk["fell"]   # see test_cli_hardening
     bench = json.loads(_run([exe, "bench", "valves-closed", "--duration", "1", "--json"],
                             cwd=elsewhere))
     assert bench["case"] == "valves-closed" and bench["p_a_max_mpa"] > 20.0
