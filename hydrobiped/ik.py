@@ -287,7 +287,8 @@ def leg_lengths(robot: rb.Robot, side: str = "left") -> dict:
 COARSE_B_ITER = 8   # iteration cap of the second coarse pass (see solve_gait)
 
 
-def solve_gait(robot: rb.Robot, params, coarse_dt: float = 0.02, zmp_passes: int | None = None):
+def solve_gait(robot: rb.Robot, params, coarse_dt: float = 0.02, zmp_passes: int | None = None,
+               ground=None):
     """Gait plan + IK for ``params`` (a GaitParams).
 
     The pelvis height plan needs the pelvis horizontal trajectory, which the
@@ -309,16 +310,16 @@ def solve_gait(robot: rb.Robot, params, coarse_dt: float = 0.02, zmp_passes: int
     legs = leg_lengths(robot)
     lk = {"thigh": legs["thigh"], "shank": legs["shank"]}
     pA = _replace(params, dt=coarse_dt, knee_min=max(params.knee_min, np.deg2rad(12)))
-    planA = gt.plan_gait(pA, zc, hip_offset=hips, com_offset_xy=-off, **lk)
+    planA = gt.plan_gait(pA, zc, hip_offset=hips, com_offset_xy=-off, ground=ground, **lk)
     resA = solver.solve_plan(planA)
     pB = _replace(params, dt=coarse_dt)
-    planB = gt.plan_gait(pB, zc, hip_offset=hips, pelvis_from_com=resA.q[:, :2], **lk)
+    planB = gt.plan_gait(pB, zc, hip_offset=hips, pelvis_from_com=resA.q[:, :2], ground=ground, **lk)
     # pass B only gives the pelvis xy for the fine passes; part of its
     # targets are out of reach (the knee limit binds), so it is capped
     solver.max_iter, full_iter = COARSE_B_ITER, solver.max_iter
     resB = solver.solve_plan(planB, resA.q[0])
     solver.max_iter = full_iter
-    plan = gt.plan_gait(params, zc, hip_offset=hips, **lk)
+    plan = gt.plan_gait(params, zc, hip_offset=hips, ground=ground, **lk)
     pxy = np.stack([np.interp(plan.t, planB.t, resB.q[:, i]) for i in range(2)], axis=1)
     plan = gt.with_pelvis_xy(plan, pxy, hips, legs["thigh"], legs["shank"])
     res = solver.solve_plan(plan, resB.q[0])

@@ -76,6 +76,8 @@ import mujoco
 import numpy as np
 from numba import njit
 
+from . import disturbance as dist
+from . import footsteps as fs
 from . import gait as gt
 from . import ik as ikm
 from . import robot as rb
@@ -195,6 +197,14 @@ class WalkResult:
     contacts: list | None = field(default=None, repr=False)
     support_polygon: list | None = field(default=None, repr=False)
     process_time_s: float = 0.0      # CPU time of the whole run (plan + sim)
+    # fall cause and per-step touchdowns (footsteps.py), the pushes
+    # (disturbance.py) and their arrow series for the recording, the terrain
+    fall_cause: str | None = None
+    fall_detail: str = ""
+    touchdowns: list | None = field(default=None, repr=False)
+    push: dict | None = field(default=None, repr=False)
+    pushes_applied: list = field(default_factory=list)
+    terrain: dict | None = None      # terrain.Terrain fields, None: flat floor
 
     def summary(self) -> dict:
         keys = ("fell", "fall_time_s", "steps_planned", "steps_completed",
@@ -202,7 +212,7 @@ class WalkResult:
                 "realtime_factor", "hip_pitch_max_err_deg", "hip_pitch_rms_err_deg",
                 "knee_stance_max_flexion_deg", "knee_max_flexion_incl_toe_off_deg",
                 "ik_max_pos_residual_m", "ik_max_rot_residual_rad", "total_mass_kg",
-                "interrupted")
+                "interrupted", "fall_cause", "fall_detail")
         return {k: getattr(self, k) for k in keys}
 
 
@@ -296,10 +306,11 @@ def _index_vector(robot) -> np.ndarray:
 
 
 def plan_walk(params: gt.GaitParams, gains: BalanceGains, need_tau: bool = False,
-              fall: FallLimits | None = None) -> WalkPlan:
-    """Load the robot, plan the gait, solve the IK and compute the references."""
-    robot = rb.load_robot()
-    plan, ikres, info = ikm.solve_gait(robot, params)
+              fall: FallLimits | None = None, terrain=None) -> WalkPlan:
+    """Load the robot (on ``terrain``, a terrain.Terrain, or the flat floor),
+    plan the gait, solve the IK and compute the references."""
+    robot = rb.load_robot() if terrain is None else terrain.robot()
+    plan, ikres, info = ikm.solve_gait(robot, params, ground=terrain)
     refs = walk_references(robot, plan, ikres, info, params, gains, DT, need_tau)
     omega = float(np.sqrt(gt.G / info["com_height"]))
     geom_side = _geom_sides(robot.mj_model)
@@ -365,12 +376,14 @@ class _Run:
     c_list: list
     c_poly: list
     hip_out_of_range: bool = False
+    fall_cause: str | None = None
+    fall_detail: str = ""
 
 
-def _fallen(d, trunk_id: int, fall: FallLimits) -> bool:
-    tilt = np.arccos(min(max(d.xmat[trunk_id][8], -1.0), 1.0))
-    z = d.qpos[2]
-    return z < fall.pelvis_z_min or tilt > fall.tilt_max or not np.isfinite(z)
+def _fall_monitor(wp: WalkPlan) -> fs.FallMonitor:
+    sole = [wp.robot.site_id(rb.SOLE_SITES[s]) for s in rb.SIDES]
+    return fs.FallMonitor(wp.robot.body_id("trunk"), sole, wp.refs.foot, wp.refs.support,
+                          pelvis_z_min=wp.fall.pelvis_z_min, tilt_max=wp.fall.tilt_max)
 
 
 def simulate(wp: WalkPlan, hip, d, progress=None, log=None, hooks: Sequence = ()) -> _Run:
@@ -382,7 +395,7 @@ def simulate(wp: WalkPlan, hip, d, progress=None, log=None, hooks: Sequence = ()
     run = _Run(n, False, None, False, rec_ht, [], [], [])
     wp.balance.bind(d, wp.robot.body_id(rb.PELVIS_BODY))
     step_hips = _hip_stepper(hip, wp, d, rec_ht)
-    trunk_id = wp.robot.body_id("trunk")
+    fallmon = _fall_monitor(wp)
     c_every = max(int(round(CONTACT_PERIOD / DT)), 1)
     f6 = np.zeros(6)
     balance_step, mj_step, hooks = wp.balance.step, mujoco.mj_step, tuple(hooks)
@@ -404,17 +417,19 @@ def simulate(wp: WalkPlan, hip, d, progress=None, log=None, hooks: Sequence = ()
                 h(k, t, m, d)
             mj_step(m, d)
             if k % 10 == 0:
-                if _fallen(d, trunk_id, wp.fall):
+                if fallmon.check(k, d, R.rec_f[k]) is not None:
                     run.fell, run.fall_k, run.n_done = True, k, k + 1
                     break
                 if progress is not None and k % 100 == 0:
                     progress(k / (n - 1))
-    except AttachError:     # a hydraulic hip left its linkage's working range: a fall
+    except AttachError as exc:   # a hydraulic hip left its linkage's working range: a fall
         run.fell, run.fall_k, run.n_done, run.hip_out_of_range = True, k, k, True
+        fallmon.cause, fallmon.detail = "hip_out_of_range", str(exc)
         _keep_contacts_before(run, k)
     except KeyboardInterrupt:
         run.interrupted, run.n_done = True, k          # row k may be incomplete
         _keep_contacts_before(run, k)
+    run.fall_cause, run.fall_detail = fallmon.cause, fallmon.detail
     return run
 
 
@@ -447,13 +462,16 @@ def _knee_flexion(wp: WalkPlan, R, n_done: int):
             float(np.max(np.where(wp.refs.on_ground[sl], knees, -np.inf))))
 
 
-def walk_result(wp: WalkPlan, run: _Run, wall: float, plan_time: float, cpu: float) -> WalkResult:
-    """Score a simulated walk."""
+def walk_result(wp: WalkPlan, run: _Run, wall: float, plan_time: float, cpu: float,
+                push: dist.PushSchedule | None = None, terrain=None) -> WalkResult:
+    """Score a simulated walk: steps from the swing feet's touchdowns
+    (footsteps.count_steps), errors, knee flexion."""
     R, refs, params, n_done = wp.balance.R, wp.refs, wp.params, run.n_done
     t_end = n_done * DT
     sl = slice(0, n_done)
-    steps_completed = sum(1 for st in wp.plan.footsteps
-                          if st.t_land + params.double_support <= t_end)
+    soles = {s: wp.robot.site_id(rb.SOLE_SITES[s]) for s in rb.SIDES}
+    steps_completed, touchdowns = fs.count_steps(wp.robot.mj_model, refs.t[sl], R.rec_q[sl],
+                                                 R.rec_f[sl], wp.plan, soles)
     distance = float(R.rec_com[max(n_done - 1, 0), 0] - R.rec_com[0, 0])
     hip_max, hip_rms = _hip_errors(wp, R, n_done)
     kst, kall = _knee_flexion(wp, R, n_done)
@@ -471,7 +489,11 @@ def walk_result(wp: WalkPlan, run: _Run, wall: float, plan_time: float, cpu: flo
         zmp=R.zmp_meas[sl], zmp_ref=refs.zmp[sl], com=R.rec_com[sl], com_ref=refs.com[sl],
         score_start_s=float(params.start_time), interrupted=run.interrupted,
         t_contacts=np.array(run.c_t), contacts=run.c_list, support_polygon=run.c_poly,
-        process_time_s=cpu)
+        process_time_s=cpu, fall_cause=run.fall_cause, fall_detail=run.fall_detail,
+        touchdowns=[td.as_dict() for td in touchdowns],
+        push=push.arrow_series(refs.t[sl], R.rec_q[sl, :3]) if push else None,
+        pushes_applied=push.describe() if push else [],
+        terrain=None if terrain is None else dataclasses.asdict(terrain))
 
 
 def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96,
@@ -481,7 +503,8 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
              params: gt.GaitParams | None = None,
              gains: BalanceGains | None = None,
              hooks: Sequence[Callable] = (),
-             robot_params: RobotParams | None = None) -> WalkResult:
+             robot_params: RobotParams | None = None,
+             pushes=(), terrain=None) -> WalkResult:
     """Plan, solve the IK and simulate a straight walk; return a WalkResult.
 
     ``seed`` seeds a tiny (1e-4 rad) perturbation of the initial joint angles
@@ -489,7 +512,9 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
     ``progress(fraction)`` is called every simulated 0.1 s; ``log(signals)``
     every physics step with a small dict (t, hip theta/demand/torque, foot
     forces); every ``hooks`` entry ``hook(k, t, m, d)`` every physics step
-    before ``mj_step``.  ``robot_params`` (default ``models/robot.toml``)
+    before ``mj_step``; ``pushes``: disturbance.Push forces on the pelvis
+    (``walk --push``); ``terrain``: a terrain.Terrain (``walk --slope`` /
+    ``--step-height``).  ``robot_params`` (default ``models/robot.toml``)
     gives the gait (``params``, when not given: its ``[gait]`` with
     ``steps``, ``step_length``, ``step_time``), the balance gains, the servo
     hips (when no actuator is given) and the fall limits.  A KeyboardInterrupt during the simulation loop stops
@@ -507,7 +532,7 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
         params = dataclasses.replace(rp.gait, steps=steps, step_length=step_length,
                                      step_time=step_time)
     wp = plan_walk(params, gains, bool(getattr(hip, "uses_torque_feedforward", False)),
-                   rp.fall)
+                   rp.fall, terrain)
     m = wp.robot.mj_model
     d = mujoco.MjData(m)
     _initial_state(wp, d, seed)
@@ -516,9 +541,13 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
     else:
         hip.reset()
     plan_time = time.perf_counter() - wall0
+    push = dist.PushSchedule(pushes, DT)
+    if push:
+        pelvis = wp.robot.body_id(rb.PELVIS_BODY)
+        hooks = (lambda k, t, m, d: push.apply(d, pelvis, k),) + tuple(hooks)
     run = simulate(wp, hip, d, progress, log, hooks)
     wall = time.perf_counter() - wall0
     cpu = time.process_time() - cpu0
     if progress is not None and not run.interrupted:
         progress(1.0)
-    return walk_result(wp, run, wall, plan_time, cpu)
+    return walk_result(wp, run, wall, plan_time, cpu, push, terrain)

@@ -13,13 +13,13 @@ PKG = Path(__file__).resolve().parents[1] / "hydrobiped"
 LAYERS = {
     "base": {"errors", "runlog", "params", "laws", "linkage", "circuit", "bench", "sensors",
              "poppet", "robot", "gait", "ik", "effects", "dataset", "plausible", "replay",
-             "synth"},
+             "synth", "disturbance", "footsteps", "terrain"},
     "control": {"controllers", "actuation", "hydraulic_hip", "experiments", "walk", "attach",
                 "walk_balance", "walk_refs", "robot_params",
                 "joint_spec", "joint_kernel", "mjcf_joints"},
     "analysis": {"diagnose", "study", "calibration", "noise_model", "diagnose_fit",
                  "diagnose_search", "diagnose_report"},
-    "presentation": {"recording", "review", "plots", "live"},
+    "presentation": {"recording", "review", "plots", "live", "recording_push"},
 }
 ORDER = ["base", "control", "analysis", "presentation", "cli"]
 
