@@ -47,9 +47,10 @@ import numpy as np
 
 from .calibration import NUISANCES, apply_nuisances, identifiable
 from .dataset import DataError, Dataset
-from .diagnose_fit import (CHANNELS, FINAL_TOL, Candidate, FitProblem, cause_name, criterion,
-                           fill, judge, lsq, score)
-from .diagnose_search import Workers, available_cores, fit_none, fit_pairs, fit_singles
+from .diagnose_fit import (CHANNELS, Candidate, FitProblem, cause_name, criterion, fill,
+                           final_lsq, judge, score)
+from .diagnose_search import (NONE_REFRESH, Workers, available_cores, fit_none, fit_pairs,
+                              fit_singles)
 from .effects import EFFECT_NAMES, apply_effect, get_effect, observable_effects
 from .noise_model import DETREND_S, fit_noise_model, white_noise_model
 from .params import Model
@@ -248,7 +249,7 @@ def _calibrate_none(prob: FitProblem, max_nfev: int, horizons, dt: float, say, p
     if held:
         keep = [i for i, nu in enumerate(prob.active) if nu.name not in held]
         prob.active = [prob.active[i] for i in keep]
-        res = lsq(prob, (), c0.x[keep], max_nfev, FINAL_TOL, pool.jac_map)
+        res = final_lsq(prob, (), c0.x[keep], max_nfev, pool.jac_map, NONE_REFRESH)
         c1 = score(prob, fill(prob, Candidate(()), res))
         c1.nfev, c1.seconds = c0.nfev + res.nfev, c0.seconds
         c0 = c1

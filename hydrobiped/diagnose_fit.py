@@ -32,7 +32,7 @@ from .params import Model
 from .replay import replay
 
 __all__ = ["CHANNELS", "FitProblem", "Candidate", "fit", "score", "criterion", "judge", "cause_name", "resid_task",
-           "FINAL_TOL"]
+           "FINAL_TOL", "final_lsq"]
 
 # measured channel -> (trace attribute, factor to the file unit, noise floor)
 CHANNELS = {
@@ -48,6 +48,7 @@ OFFSET_ATTR = {"p_a_mpa": "p_a_offset", "p_b_mpa": "p_b_offset",
 FINAL_TOL = 1e-6
 DIFF_STEP = 1e-2
 BROYDEN_REFRESH = 3     # forward-difference Jacobian every 3rd accepted step
+FINAL_REFRESH = 3       # the same on the last horizon (0: forward differences every step)
 
 
 def cause_name(effects) -> str:
@@ -197,10 +198,16 @@ def lsq(prob: FitProblem, effects, x0, max_nfev: int, tol: float = 1e-4, jac_map
     either way)."""
     lo, hi = prob.bounds(effects)
     x0 = np.clip(np.asarray(x0, float), lo + 1e-9, hi - 1e-9)
-    fun, jac = prob_functions(prob, effects, lo, hi, jac_map, refresh)
-    return least_squares(fun, x0, jac=jac, bounds=(lo, hi), method="trf", x_scale=1.0,
-                         diff_step=DIFF_STEP, max_nfev=max_nfev, ftol=tol, xtol=tol,
-                         gtol=1e-10)
+    fun, jac, state = prob_functions(prob, effects, lo, hi, jac_map, refresh)
+    res = least_squares(fun, x0, jac=jac, bounds=(lo, hi), method="trf", x_scale=1.0,
+                        diff_step=DIFF_STEP, max_nfev=max_nfev, ftol=tol, xtol=tol,
+                        gtol=1e-10)
+    # scipy's trf evaluates the Jacobian after every accepted step, the last
+    # one included: when that was forward differences at the returned point,
+    # it is the one `fill` needs (same steps, same values)
+    fd = state.get("fd_x")
+    res.jac_fd = res.jac if fd is not None and np.array_equal(fd, res.x) else None
+    return res
 
 
 def prob_functions(prob: FitProblem, effects, lo, hi, jac_map, refresh: int = 0):
@@ -229,13 +236,13 @@ def prob_functions(prob: FitProblem, effects, lo, hi, jac_map, refresh: int = 0)
             if dx @ dx > 0:
                 J = state["J"]
                 J = J + np.outer(f0 - state["r"] - J @ dx, dx) / (dx @ dx)
-                state.update(J=J, x=np.array(x), r=f0)
+                state.update(J=J, x=np.array(x), r=f0, fd_x=None)
                 return J
         J = fd_jacobian(prob, effects, x, f0, hi, jac_map)
-        state.update(J=J, x=np.array(x), r=f0)
+        state.update(J=J, x=np.array(x), r=f0, fd_x=np.array(x))
         return J
 
-    return fun, jac
+    return fun, jac, state
 
 
 def fd_jacobian(prob, effects, x, f0, hi, jac_map) -> np.ndarray:
@@ -254,7 +261,8 @@ def resid_task(prob: FitProblem, args) -> np.ndarray:
     return prob.resid(effects, x)
 
 
-def fit(prob: FitProblem, effects, starts, max_nfev: int, horizons, jac_map=None):
+def fit(prob: FitProblem, effects, starts, max_nfev: int, horizons, jac_map=None,
+        final_refresh: int | None = None):
     """Growing-horizon fit: every start on the first horizon, the best one
     refined on each longer horizon up to the whole training window (the
     long-horizon simulation error of the lightly damped bench is sharply
@@ -269,10 +277,21 @@ def fit(prob: FitProblem, effects, starts, max_nfev: int, horizons, jac_map=None
             best = res
     for h in horizons[1:]:
         prob.set_horizon(h)
-        last = h == horizons[-1]
-        best = lsq(prob, effects, best.x, max_nfev, FINAL_TOL if last else 1e-4, jac_map,
-                   0 if last else BROYDEN_REFRESH)
+        if h == horizons[-1]:
+            best = final_lsq(prob, effects, best.x, max_nfev, jac_map, final_refresh)
+        else:
+            best = lsq(prob, effects, best.x, max_nfev, 1e-4, jac_map, BROYDEN_REFRESH)
     return best
+
+
+def final_lsq(prob: FitProblem, effects, x0, max_nfev: int, jac_map=None,
+              refresh: int | None = None):
+    """The fit on the whole training window (the current horizon):
+    tolerance ``FINAL_TOL``, forward-difference Jacobians refreshed every
+    ``refresh``-th accepted step (default ``FINAL_REFRESH``), Broyden
+    updates in between (0: forward differences at every step)."""
+    return lsq(prob, effects, x0, max_nfev, FINAL_TOL, jac_map,
+               FINAL_REFRESH if refresh is None else refresh)
 
 
 def _sd(res, s2: float | None = None) -> np.ndarray:
@@ -290,9 +309,10 @@ def _sd(res, s2: float | None = None) -> np.ndarray:
 def fill(prob: FitProblem, c: Candidate, res) -> Candidate:
     """Values, 1-sigma uncertainties (Jacobian at the optimum, delta method)
     and nuisances of a fitted candidate."""
-    _, hi = prob.bounds(c.effects)
-    res.jac_fd = fd_jacobian(prob, c.effects, res.x, res.fun, hi,
-                             lambda tasks: [resid_task(prob, t) for t in tasks])
+    if getattr(res, "jac_fd", None) is None:
+        _, hi = prob.bounds(c.effects)
+        res.jac_fd = fd_jacobian(prob, c.effects, res.x, res.fun, hi,
+                                 lambda tasks: [resid_task(prob, t) for t in tasks])
     sd = _sd(res)
     c.x = np.array(res.x)
     na = len(prob.active)

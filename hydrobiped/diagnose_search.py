@@ -19,13 +19,14 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from .calibration import get_nuisance
-from .diagnose_fit import (FINAL_TOL, Candidate, FitProblem, fill, fit, lsq, resid_task,
-                           score, timed)
+from .diagnose_fit import (Candidate, FitProblem, fill, final_lsq, fit, resid_task, score,
+                           timed)
 from .effects import EQUIVALENT, get_effect
 
 __all__ = ["fit_none", "fit_singles", "fit_pairs", "available_cores", "PAIR_POOL", "Workers"]
 
 PAIR_POOL = 3          # pairs: the best single with each of the next two
+NONE_REFRESH = 0       # `none`, the reference: forward differences at every last-horizon step
 SCAN_POINTS = 5
 _PROB: FitProblem | None = None
 
@@ -115,7 +116,8 @@ def _off(prob: FitProblem, effects, x_base: np.ndarray, extra) -> np.ndarray:
 def fit_none(prob: FitProblem, max_nfev: int, horizons, pool: Workers) -> Candidate:
     """`none`: the nuisances alone, Jacobian columns in parallel."""
     t0, n0 = time.perf_counter(), prob.nsim
-    res = fit(prob, (), [np.zeros(len(prob.active))], max_nfev, horizons, pool.jac_map)
+    res = fit(prob, (), [np.zeros(len(prob.active))], max_nfev, horizons, pool.jac_map,
+              NONE_REFRESH)
     c = fill(prob, Candidate(()), res)
     return timed(prob, score(prob, c), t0, n0)
 
@@ -153,7 +155,7 @@ def _single_task(args) -> Candidate:
     res = fit(prob, (name,), starts, max_nfev, horizons)
     if res.cost > none_cost:
         # nested models: the effect switched off reproduces `none`
-        res2 = lsq(prob, (name,), _off(prob, (name,), x_none, (name,)), max_nfev, FINAL_TOL)
+        res2 = final_lsq(prob, (name,), _off(prob, (name,), x_none, (name,)), max_nfev)
         res = res2 if res2.cost < res.cost else res
     c = score(prob, fill(prob, Candidate((name,)), res))
     _alike(prob, c, ())
@@ -177,14 +179,14 @@ def _pair_task(args) -> Candidate:
         xs[c.effects[0]] = c.x[na:]
     x0 = np.concatenate([first.x[:na]] + [xs[n] for n in pair])
     prob.set_horizon(horizons[-1])
-    res = lsq(prob, pair, x0, max_nfev, FINAL_TOL)
+    res = final_lsq(prob, pair, x0, max_nfev)
     if 2.0 * res.cost > first.train_rss:
         other = tuple(n for n in pair if n != first.effects[0])
         xo = _off(prob, pair, first.x, other)
         if pair[0] != first.effects[0]:       # keep the layout order of `pair`
             k1 = len(prob.layout(other))
             xo = np.concatenate([xo[:na], xo[-k1:], xo[na:-k1]])
-        res2 = lsq(prob, pair, xo, max_nfev, FINAL_TOL)
+        res2 = final_lsq(prob, pair, xo, max_nfev)
         res = res2 if res2.cost < res.cost else res
     c = score(prob, fill(prob, Candidate(pair), res))
     for sub in ((), (pair[0],), (pair[1],)):
