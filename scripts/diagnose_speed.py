@@ -7,10 +7,16 @@ bench-open-loop, the costlier scenario: five single effects, two pairs, five
 rig constants; and valves-closed: three singles, two pairs), then runs
 ``hydrobiped diagnose --json --quiet`` ``--repeat`` times on each and prints
 the wall time, the CPU time of the diagnose process and its workers, the
-machine's load average, and the median wall time.  Target (issue 13): at
-most 30 s on the project machine (2 cores), moonshot 10 s.  On a shared
-machine the wall time follows the load: the CPU time / cores is the figure
-for an idle machine.
+machine's load average, and the medians.  Target (issue 13): at most 30 s on
+the project machine (2 cores), moonshot 10 s.  On a shared machine the wall
+time follows the load: the CPU time / cores is the figure for an idle
+machine.
+
+Baseline measured in the same run (``--baseline-repeat`` times, default 1):
+the same diagnosis with the previous last-horizon setting (forward-difference
+Jacobians at every step for every candidate, ``FINAL_REFRESH = 0``), and the
+CPU time of one plain replay of the 12 s dataset (the unit every fit is made
+of); the script prints the ratios.
 
     .venv/bin/python scripts/diagnose_speed.py [--repeat 3] [--scenario bench-open-loop]
 """
@@ -38,10 +44,52 @@ BENCH = ["--noise-mpa", "0.02", "--noise-tau", "0.005", "--substep", "1.25e-5",
          "--pressure-offset", "p_a_mpa=0.03", "--pressure-offset", "p_b_mpa=-0.02"]
 
 
+BASELINE = """
+import json, sys
+from hydrobiped import diagnose_fit
+from hydrobiped.dataset import read_dataset
+from hydrobiped.diagnose import diagnose
+from hydrobiped.params import load_model
+diagnose_fit.FINAL_REFRESH = 0
+d = diagnose(read_dataset(sys.argv[1]), load_model())
+print(json.dumps({"cause": d.cause, "gain": d.gain, "workers": d.workers}))
+"""
+REPLAY = """
+import sys, time
+from hydrobiped.dataset import read_dataset
+from hydrobiped.params import load_model
+from hydrobiped.replay import replay
+ds, m = read_dataset(sys.argv[1]), load_model()
+replay(ds, m)
+ts = []
+for _ in range(5):
+    t0 = time.process_time()
+    replay(ds, m)
+    ts.append(time.process_time() - t0)
+print(sorted(ts)[2])
+"""
+
+
+def timed_run(cmd: list[str], label: str) -> tuple[float, float, dict]:
+    """Run a diagnosis command; wall s, CPU s (it and its workers), its JSON."""
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
+    wall = time.perf_counter() - t0
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
+    res = json.loads(out.strip().splitlines()[-1] if label == "baseline" else out)
+    print(f"  {label}: {wall:.1f} s wall, {cpu:.1f} s CPU ({res['workers']} workers), "
+          f"load average {os.getloadavg()[0]:.1f}, cause {res['cause']}, "
+          f"gain {100 * res['gain']:.1f} %", flush=True)
+    return wall, cpu, res
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--scenario", choices=[*CASES, "all"], default="all")
+    ap.add_argument("--baseline-repeat", type=int, default=1)
     ap.add_argument("--limit", type=float, default=30.0, help="s (default 30)")
     args = ap.parse_args()
     exe = [sys.executable, "-m", "hydrobiped.cli"]
@@ -53,24 +101,23 @@ def main() -> int:
             data = Path(tmp) / f"{sc}.csv"
             subprocess.run([*exe, "make-data", "--scenario", sc, *eff, *BENCH, "--seed", "3",
                             "--out", str(data)], check=True, stdout=subprocess.DEVNULL)
-            times = []
-            for i in range(args.repeat):
-                r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
-                t0 = time.perf_counter()
-                out = subprocess.run([*exe, "diagnose", str(data), "--json", "--quiet"],
-                                     check=True, capture_output=True, text=True).stdout
-                times.append(time.perf_counter() - t0)
-                r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-                cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
-                res = json.loads(out)
-                print(f"{sc} run {i + 1}: {times[-1]:.1f} s wall, {cpu:.1f} s CPU "
-                      f"({res['workers']} workers), load average {os.getloadavg()[0]:.1f}, "
-                      f"cause {res['cause']}, gain {100 * res['gain']:.1f} %", flush=True)
-            med = statistics.median(times)
+            unit = float(subprocess.run([sys.executable, "-c", REPLAY, str(data)], check=True,
+                                        capture_output=True, text=True).stdout)
+            print(f"{sc}: one replay of the 12 s dataset {unit:.3f} s CPU", flush=True)
+            runs = [timed_run([*exe, "diagnose", str(data), "--json", "--quiet"], f"run {i + 1}")
+                    for i in range(args.repeat)]
+            base = [timed_run([sys.executable, "-c", BASELINE, str(data)], "baseline")
+                    for _ in range(args.baseline_repeat)]
+            med = statistics.median(w for w, _, _ in runs)
+            cpu = statistics.median(c for _, c, _ in runs)
+            bcpu = statistics.median(c for _, c, _ in base) if base else float("nan")
+            bwall = statistics.median(w for w, _, _ in base) if base else float("nan")
             ok &= med <= args.limit
-            print(f"{sc}: median {med:.1f} s over {len(times)} runs "
-                  f"(limit {args.limit:g} s) {'OK' if med <= args.limit else 'TOO SLOW'}",
-                  flush=True)
+            print(f"{sc}: median {med:.1f} s wall, {cpu:.1f} s CPU ({cpu / unit:.0f} replays) "
+                  f"over {len(runs)} runs; baseline {bwall:.1f} s wall, {bcpu:.1f} s CPU "
+                  f"({bcpu / unit:.0f} replays); CPU ratio {cpu / bcpu:.2f}, wall ratio "
+                  f"{med / bwall:.2f} (limit {args.limit:g} s) "
+                  f"{'OK' if med <= args.limit else 'TOO SLOW'}", flush=True)
     return 0 if ok else 1
 
 
