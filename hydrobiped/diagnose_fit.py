@@ -267,8 +267,10 @@ def fit(prob: FitProblem, effects, starts, max_nfev: int, horizons, jac_map=None
     refined on each longer horizon up to the whole training window (the
     long-horizon simulation error of the lightly damped bench is sharply
     non-convex, over ~2 s it is smooth).  Broyden-updated Jacobians on the
-    shorter horizons, forward differences at every step of the last one
-    (where the valley must be found exactly).  Returns the last result."""
+    shorter horizons; on the last one (:func:`final_lsq`) forward differences
+    every ``final_refresh``-th step (default ``FINAL_REFRESH``, 3; ``none``,
+    the reference every candidate must beat, uses 0: every step).  Returns
+    the last result."""
     prob.set_horizon(horizons[0])
     best = None
     for x0 in starts:
