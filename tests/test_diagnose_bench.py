@@ -59,19 +59,27 @@ CASES = [
 IDS = [f"{i:02d}-{sc}-{'+'.join(e) or 'none'}" for i, (sc, e) in enumerate(CASES)]
 
 # Misses, measured (deterministic; kept as strict xfail with the numbers).
-# Entrained air with valves open is where the method fails: a small air
-# fraction and the bulk-modulus / poppet nuisances trade off, and the long
-# open-loop forecast drifts.
+# All four are entrained air with valves open.  scripts/diagnose_air_misses.py
+# fits the true candidate from the truth on the same problem (an oracle) and
+# shows that the data do identify it in 16 and 18 (search defects: the pair
+# fit stalls, or the true pair is never tried), that 19 is the equivalent
+# leak pair with the true one never tried, and that 12 is named right with
+# the search at the oracle's optimum but a drifting long forecast.
 MISSES = {
     "12-bench-open-loop-entrained_air": "named entrained_air, x0 -1.4 %, but the test-part "
-    "gain is 38.7 % against the nominal model and -32.8 % against calibrated none (K fitted "
-    "x0.926, true x0.937: the forecast drifts)",
-    "16-bench-open-loop-entrained_air+motor_lag": "named motor_lag (BIC 8004.9; the true "
-    "pair 9643.0), K at x0.909 against a true x1.095",
+    "gain is 37.2 % against the nominal model and -36.0 % against calibrated none (K fitted "
+    "x0.926, true x0.937; the search's training optimum is the oracle's, train RSS 32538.7 "
+    "both: the long open-loop forecast drifts)",
+    "16-bench-open-loop-entrained_air+motor_lag": "named entrained_air (BIC 6985.8); the "
+    "pair's fit from the singles' starts stalls at train RSS 41132 / BIC 9184.7, the oracle "
+    "from the truth reaches 18650 / 866.2 (a search defect)",
     "18-bench-open-loop-cylinder_friction+entrained_air": "named cylinder_friction+"
-    "internal_leakage (BIC 636.0); entrained air not among the pairs tried",
+    "internal_leakage (BIC 646.1); the air single ranks last (x0 x3 off, K at its bound), so "
+    "the true pair is never tried: oracle BIC 21.6 (a search defect)",
     "19-bench-open-loop-entrained_air+internal_leakage": "named entrained_air+pump_leakage "
-    "(the other leak) without the true pair within 10 as an equivalent explanation",
+    "(the other leak, BIC 273.1); the true pair is never tried (internal_leakage ranks last "
+    "as a single), oracle BIC 417.3 with the same train RSS (45220 vs 45211), so not listed "
+    "as equivalent",
 }
 PARAMS = [pytest.param(sc, e, id=i, marks=[pytest.mark.xfail(strict=True, reason=MISSES[i])]
                        if i in MISSES else []) for (sc, e), i in zip(CASES, IDS)]
