@@ -12,9 +12,10 @@ Procedure (:func:`diagnose`; the README's diagnosis section says why):
    ``[0.8, 1]`` reports the gain and is used for nothing else.  Residuals
    are decimated to every ``decimate``-th sample (5 ms).
 3. **Noise.**  A first level per channel from the data (robust second
-   differences); after the ``none`` fit an AR(2) model of its residual per
-   channel (:mod:`hydrobiped.noise_model`) whitens every residual from then
-   on, in the fits and in the criterion.
+   differences), which normalises the fits' residuals; after the fits an
+   AR(2) model of the best-fitting candidate's training residual per channel
+   (:mod:`hydrobiped.noise_model`) whitens the validation residuals of the
+   criterion (the fits themselves are not whitened).
 4. **Calibration nuisances** (:mod:`hydrobiped.calibration`) beside every
    candidate, ``none`` included: rig-constant factors with priors and bounds
    at the published ranges, pressure offsets profiled out.  A constant the
