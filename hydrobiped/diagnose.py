@@ -12,9 +12,10 @@ Procedure (:func:`diagnose`; the README's diagnosis section says why):
    ``[0.8, 1]`` reports the gain and is used for nothing else.  Residuals
    are decimated to every ``decimate``-th sample (5 ms).
 3. **Noise.**  A first level per channel from the data (robust second
-   differences); after the ``none`` fit an AR(2) model of its residual per
-   channel (:mod:`hydrobiped.noise_model`) whitens every residual from then
-   on, in the fits and in the criterion.
+   differences), which normalises the fits' residuals; after the fits an
+   AR(2) model of the best-fitting candidate's training residual per channel
+   (:mod:`hydrobiped.noise_model`) whitens the validation residuals of the
+   criterion (the fits themselves are not whitened).
 4. **Calibration nuisances** (:mod:`hydrobiped.calibration`) beside every
    candidate, ``none`` included: rig-constant factors with priors and bounds
    at the published ranges, pressure offsets profiled out.  A constant the
@@ -47,9 +48,10 @@ import numpy as np
 
 from .calibration import NUISANCES, apply_nuisances, identifiable
 from .dataset import DataError, Dataset
-from .diagnose_fit import (CHANNELS, FINAL_TOL, Candidate, FitProblem, cause_name, criterion,
-                           fill, judge, lsq, score)
-from .diagnose_search import Workers, available_cores, fit_none, fit_pairs, fit_singles
+from .diagnose_fit import (CHANNELS, Candidate, FitProblem, cause_name, criterion, fill,
+                           final_lsq, judge, score)
+from .diagnose_search import (NONE_REFRESH, Workers, available_cores, fit_none, fit_pairs,
+                              fit_singles)
 from .effects import apply_effect, get_effect, observable_effects
 from .noise_model import DETREND_S, fit_noise_model, white_noise_model
 from .runlog import PRESSURE_COLUMNS
@@ -249,7 +251,7 @@ def _calibrate_none(prob: FitProblem, max_nfev: int, horizons, dt: float, say, p
     if held:
         keep = [i for i, nu in enumerate(prob.active) if nu.name not in held]
         prob.active = [prob.active[i] for i in keep]
-        res = lsq(prob, (), c0.x[keep], max_nfev, FINAL_TOL, pool.jac_map)
+        res = final_lsq(prob, (), c0.x[keep], max_nfev, pool.jac_map, NONE_REFRESH)
         c1 = score(prob, fill(prob, Candidate(()), res))
         c1.nfev, c1.seconds = c0.nfev + res.nfev, c0.seconds
         c0 = c1
