@@ -200,7 +200,7 @@ def cylinder_force(P, x, v, pc, pr):
     return f
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _derivs(P, g, pa, pb, pc, pr, y, n, th, om, ua, ub, mode, fl):
     """Pressure and joint derivatives; fills the 13 flows (``ACC_PUMP`` ..
     ``ACC_ROD_SWEPT``) into ``fl``."""
@@ -255,13 +255,13 @@ def _clip(u, lo, hi):
     return lo if u < lo else (hi if u > hi else u)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _input_at(u0, u1, k, s, lo, hi):
     """Input ``k`` interpolated linearly at the fraction ``s`` of the step, clipped."""
     return _clip(u0[k] + (u1[k] - u0[k]) * s, lo, hi)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _pump_speed(n, u0, u1, s0, s1, h, nlim, taum):
     """Pump speed at the start and end of a sub-step [s0, s1] (fractions of
     the step): the command, or with motor lag the exact first-order response
@@ -275,7 +275,7 @@ def _pump_speed(n, u0, u1, s0, s1, h, nlim, taum):
     return _input_at(u0, u1, 0, s0, -nlim, nlim), ncmd1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _poppet(P, y, yd, pa, pb, h):
     """One semi-implicit Euler sub-step of the PFCV poppet with exact
     zero-band Karnopp friction and inelastic stops. Returns (y, yd)."""
@@ -329,14 +329,13 @@ def _floor_and_books(P, acc, p0, p1, x0):
         acc[ACC_COMP_A + i] += (p1[i] - p0[i]) * vol[i] / k0
 
 
-@njit(cache=True)
-def _heun(P, g, p, y, n0, n1, th, om, ua0, ub0, ua1, ub1, h, mode, fl1, fl2, p1):
+@njit(cache=True, inline="always")
+def _heun(P, g, pa, pb, pc, pr, y, n0, n1, th, om, ua0, ub0, ua1, ub1, h, mode, fl1, fl2):
     """Heun's method (explicit trapezoid) for pressures and joint over one
     sub-step; the stage-1 pressures are held on the floor.  Fills the flows
-    at both stages and the new pressures into ``p1``; returns (theta, omega,
-    x at the start)."""
+    at both stages; returns the new (pa, pb, pc, pr, theta, omega) and x at
+    the start."""
     floor = P[K_PFLOOR]
-    pa, pb, pc, pr = p[0], p[1], p[2], p[3]
     dpa1, dpb1, dpc1, dpr1, dom1, xa = _derivs(P, g, pa, pb, pc, pr, y, n0, th, om,
                                                ua0, ub0, mode, fl1)
     pa_s = max(pa + h * dpa1, floor)
@@ -347,29 +346,55 @@ def _heun(P, g, p, y, n0, n1, th, om, ua0, ub0, ua1, ub1, h, mode, fl1, fl2, p1)
     om_s = om + h * dom1
     dpa2, dpb2, dpc2, dpr2, dom2, _ = _derivs(P, g, pa_s, pb_s, pc_s, pr_s, y, n1,
                                               th_s, om_s, ua1, ub1, mode, fl2)
-    p1[0] = pa + 0.5 * h * (dpa1 + dpa2)
-    p1[1] = pb + 0.5 * h * (dpb1 + dpb2)
-    p1[2] = pc + 0.5 * h * (dpc1 + dpc2)
-    p1[3] = pr + 0.5 * h * (dpr1 + dpr2)
-    th_new = th + 0.5 * h * (om + om_s)
-    om_new = om + 0.5 * h * (dom1 + dom2)
-    return th_new, om_new, xa
+    return (pa + 0.5 * h * (dpa1 + dpa2), pb + 0.5 * h * (dpb1 + dpb2),
+            pc + 0.5 * h * (dpc1 + dpc2), pr + 0.5 * h * (dpr1 + dpr2),
+            th + 0.5 * h * (om + om_s), om + 0.5 * h * (dom1 + dom2), xa)
+
+
+@njit(cache=True, inline="always")
+def _explicit_books(P, acc, pa, pb, pc, pr, npa, npb, npc, npr, xa):
+    """Floor and compression books of the four nodes (:func:`_floored`),
+    the chambers at the sub-step's start volumes.  Returns the new pressures."""
+    kb, air, floor = P[K_BULK], P[K_AIR], P[K_PFLOOR]
+    vc, vr = _chamber_volumes(P, xa)
+    # the floor of all four nodes first, then the compressions (booking order)
+    ka0 = bulk_modulus_eff(pa, kb, air)
+    kb0 = bulk_modulus_eff(pb, kb, air)
+    kc0 = bulk_modulus_eff(pc, kb, air)
+    kr0 = bulk_modulus_eff(pr, kb, air)
+    npa = _floored(acc, 0, npa, P[K_VA], ka0, floor)
+    npb = _floored(acc, 1, npb, P[K_VB], kb0, floor)
+    npc = _floored(acc, 2, npc, vc, kc0, floor)
+    npr = _floored(acc, 3, npr, vr, kr0, floor)
+    acc[ACC_COMP_A] += (npa - pa) * P[K_VA] / ka0
+    acc[ACC_COMP_A + 1] += (npb - pb) * P[K_VB] / kb0
+    acc[ACC_COMP_A + 2] += (npc - pc) * vc / kc0
+    acc[ACC_COMP_A + 3] += (npr - pr) * vr / kr0
+    return npa, npb, npc, npr
+
+
+@njit(cache=True, inline="always")
+def _floored(acc, i, p1, vol, k0, floor):
+    """``p1`` projected on the pressure floor; the volume it creates is booked
+    as cavitation of node ``i`` (``ACC_CAV_*``)."""
+    if p1 < floor:
+        acc[ACC_CAV_A + i] += (floor - p1) * vol / k0
+        return floor
+    return p1
 
 
 @njit(cache=True)
 def _advance_explicit(z, u0, u1, P, g, dt, max_h, mode, acc):
     """The explicit scheme (docs/circuit.md, "Integrators"): equal sub-steps
     of at most ``max_h``, Heun for pressures and joint, semi-implicit Euler
-    for the poppet (with the pressures at the sub-step start)."""
-    nsub = int(math.ceil(dt / max_h - 1e-9))
-    if nsub < 1:
-        nsub = 1
+    for the poppet (with the pressures at the sub-step start).  Scalars
+    throughout: the state stays in registers."""
+    nsub = max(int(math.ceil(dt / max_h - 1e-9)), 1)
     h = dt / nsub
     fl1 = np.empty(NFLOW)
     fl2 = np.empty(NFLOW)
     nlim, taum = P[K_NLIM], P[K_TAUM]
-    p = z[Z_PA:Z_PR + 1].copy()
-    p1 = np.empty(4)
+    pa, pb, pc, pr = z[Z_PA], z[Z_PB], z[Z_PC], z[Z_PR]
     y, yd, n, th, om = z[Z_Y], z[Z_YD], z[Z_N], z[Z_TH], z[Z_OM]
     for i in range(nsub):
         s0 = i / nsub
@@ -379,20 +404,20 @@ def _advance_explicit(z, u0, u1, P, g, dt, max_h, mode, acc):
         ub0 = _input_at(u0, u1, 2, s0, 0.0, 1.0)
         ua1 = _input_at(u0, u1, 1, s1, 0.0, 1.0)
         ub1 = _input_at(u0, u1, 2, s1, 0.0, 1.0)
-        th_new, om_new, xa = _heun(P, g, p, y, n0, n1, th, om, ua0, ub0, ua1, ub1,
-                                   h, mode, fl1, fl2, p1)
+        npa, npb, npc, npr, th_new, om_new, xa = _heun(P, g, pa, pb, pc, pr, y, n0, n1, th, om,
+                                                       ua0, ub0, ua1, ub1, h, mode, fl1, fl2)
         for k in range(NFLOW):
             acc[k] += 0.5 * h * (fl1[k] + fl2[k])
-        _floor_and_books(P, acc, p, p1, xa)
+        npa, npb, npc, npr = _explicit_books(P, acc, pa, pb, pc, pr, npa, npb, npc, npr, xa)
         # poppet with the pressures at the start of the sub-step
-        y, yd = _poppet(P, y, yd, p[0], p[1], h)
-        p[:] = p1
+        y, yd = _poppet(P, y, yd, pa, pb, h)
+        pa, pb, pc, pr = npa, npb, npc, npr
         n = n1
         if mode == MECH_BENCH:
             th, om = th_new, om_new
         else:
             th = th + h * om
-    z[Z_PA:Z_PR + 1] = p
+    z[Z_PA], z[Z_PB], z[Z_PC], z[Z_PR] = pa, pb, pc, pr
     z[Z_Y], z[Z_YD], z[Z_N], z[Z_TH], z[Z_OM] = y, yd, n, th, om
     return nsub
 
