@@ -70,30 +70,45 @@ class _Package(types.ModuleType):
 sys.modules[__name__].__class__ = _Package
 
 
+_STAMP: str | None = None
+
+
+def _sources_stamp() -> str:
+    """SHA-256 of every package source file (``hydrobiped/*.py``), computed
+    once per process; the key of the numba cache and of ``plancache``."""
+    global _STAMP
+    if _STAMP is None:
+        import hashlib
+        from pathlib import Path
+        h = hashlib.sha256()
+        for p in sorted(Path(__file__).resolve().parent.glob("*.py")):
+            h.update(p.name.encode())
+            h.update(p.read_bytes())
+        _STAMP = h.hexdigest()
+    return _STAMP
+
+
 def _refresh_numba_cache() -> None:
-    """Drop the package's numba cache when any package source changed.
+    """Drop the package's numba cache (and the plan cache) when any package
+    source changed.
 
     The kernels are compiled with ``cache=True``; numba invalidates a cached
     function only when *its own* file changes, not when a kernel it calls in
     another module does (e.g. the fused hip step calling the controller
     kernel).  A stamp of all package sources next to the cache files makes
     any source edit discard the whole cache, so a stale kernel can never run.
+    On an unchanged tree the stamp matches and nothing is recompiled.
     """
-    import hashlib
     from pathlib import Path
 
-    here = Path(__file__).resolve().parent
-    cache = here / "__pycache__"
+    cache = Path(__file__).resolve().parent / "__pycache__"
     try:
-        h = hashlib.sha256()
-        for p in sorted(here.glob("*.py")):
-            h.update(p.name.encode())
-            h.update(p.read_bytes())
-        stamp = h.hexdigest()
+        stamp = _sources_stamp()
         sfile = cache / "numba-sources.stamp"
         if sfile.exists() and sfile.read_text() == stamp:
             return
-        for f in list(cache.glob("*.nbi")) + list(cache.glob("*.nbc")):
+        stale = list(cache.glob("*.nbi")) + list(cache.glob("*.nbc"))
+        for f in stale + list((cache / "plans").glob("*.pkl")):
             f.unlink(missing_ok=True)
         cache.mkdir(exist_ok=True)
         sfile.write_text(stamp)

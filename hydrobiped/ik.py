@@ -261,7 +261,32 @@ COARSE_B_ITER = 8   # iteration cap of the second coarse pass (see solve_gait)
 
 
 def solve_gait(robot: rb.Robot, params, coarse_dt: float = 0.02, zmp_passes: int | None = None):
-    """Gait plan + IK for ``params`` (a GaitParams).
+    """Gait plan + IK for ``params`` (a GaitParams): :func:`solve_gait_uncached`
+    through the plan cache (:mod:`hydrobiped.plancache`).  The result is a
+    pure function of the robot's Pinocchio model, its hip offsets, the
+    arguments and the package sources, which make the cache key; a later run
+    with the same key loads it (bit for bit the same arrays) instead of
+    solving the IK again.  Returns (plan, IKResult, info dict)."""
+    from . import plancache
+    parts = (type(params).__qualname__, repr(params), repr(float(coarse_dt)),
+             repr(zmp_passes), robot_key(robot))
+    return plancache.cached("gait", parts,
+                            lambda: solve_gait_uncached(robot, params, coarse_dt, zmp_passes))
+
+
+def robot_key(robot: rb.Robot) -> bytes:
+    """What of ``robot`` the gait solution depends on, as bytes: its
+    Pinocchio model (serialised: joints, placements, inertias, limits,
+    frames) and the hip offsets (from the MuJoCo model)."""
+    import pickle
+    hips = hip_offsets(robot)
+    return pickle.dumps(robot.pin_model) + b"".join(
+        np.asarray(hips[s], np.float64).tobytes() for s in rb.SIDES)
+
+
+def solve_gait_uncached(robot: rb.Robot, params, coarse_dt: float = 0.02,
+                        zmp_passes: int | None = None):
+    """Gait plan + IK for ``params`` (a GaitParams), solved now.
 
     The pelvis height plan needs the pelvis horizontal trajectory, which the
     IK produces from the CoM target, so this is a fixed-point iteration: two

@@ -62,7 +62,7 @@ from typing import Callable, Protocol
 
 import mujoco
 import numpy as np
-from scipy.interpolate import CubicSpline
+from .spline import CubicSpline
 
 from . import gait as gt
 from . import ik as ikm

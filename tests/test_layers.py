@@ -13,7 +13,7 @@ PKG = Path(__file__).resolve().parents[1] / "hydrobiped"
 LAYERS = {
     "base": {"errors", "runlog", "params", "laws", "linkage", "circuit", "bench", "sensors",
              "poppet", "robot", "gait", "ik", "effects", "dataset", "plausible", "replay",
-             "synth"},
+             "synth", "spline", "plancache"},
     "control": {"controllers", "actuation", "hydraulic_hip", "experiments", "walk", "attach",
                 "joint_spec", "joint_kernel", "mjcf_joints"},
     "analysis": {"diagnose", "study", "calibration", "noise_model", "diagnose_fit",

@@ -1,0 +1,136 @@
+"""Benchmark: whole-process wall time of the command line (issue 16, items 3-4).
+
+Runs each case as a fresh process, round-robin (so a burst of load on the
+shared machine hits every case alike), ``--repeats`` times after one
+uncounted warm-up round (fills the numba cache, the plan cache and the OS
+file cache), and prints medians, the ratios between cases and the load
+average before and after:
+
+* ``import``: ``python -c "import hydrobiped"``
+* ``help``: ``hydrobiped --help``
+* ``walk1``: ``hydrobiped walk --steps 1 --no-record``
+* ``walk20``: ``hydrobiped walk --steps 20 --no-record`` (its real-time factor
+  is simulated time / process wall time, the issue's target >= 8x)
+* ``walk20rec``: ``hydrobiped walk --steps 20 --record FILE`` (recording
+  overhead = walk20rec / walk20 - 1, target <= 10 %)
+
+``--cold`` adds ``walk20cold``: ``walk --steps 20 --no-record`` with the plan
+cache switched off (``HYDROBIPED_PLAN_CACHE=off``), i.e. a first run of new
+walk parameters.  ``--pythonpath DIR`` runs every case against the package
+in DIR instead (e.g. an unpacked ``git archive main``: a baseline measured
+in the same session with the same interpreter and libraries).
+
+    python scripts/bench_startup.py [--repeats 5] [--cold] [--json] [--pythonpath DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def cases(tmp: Path, cold: bool) -> dict[str, tuple[list[str], dict]]:
+    exe = Path(sys.executable)
+    script = exe.parent / "hydrobiped"
+    cli = [str(script)] if script.exists() else [str(exe), "-m", "hydrobiped.cli"]
+    walk = [*cli, "walk", "--quiet", "--json"]
+    out = {
+        "import": ([str(exe), "-c", "import hydrobiped"], {}),
+        "help": ([*cli, "--help"], {}),
+        "walk1": ([*walk, "--steps", "1", "--no-record"], {}),
+        "walk20": ([*walk, "--steps", "20", "--no-record"], {}),
+        "walk20rec": ([*walk, "--steps", "20", "--record", str(tmp / "walk.rrd")], {}),
+    }
+    if cold:
+        out["walk20cold"] = ([*walk, "--steps", "20", "--no-record"],
+                             {"HYDROBIPED_PLAN_CACHE": "off"})
+    return out
+
+
+def run_once(argv: list[str], env_extra: dict, pythonpath: str | None) -> tuple[float, dict]:
+    env = dict(os.environ, **env_extra)
+    if pythonpath:
+        env["PYTHONPATH"] = pythonpath + os.pathsep + env.get("PYTHONPATH", "")
+    t0 = time.perf_counter()
+    p = subprocess.run(argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                       text=True, check=False)
+    wall = time.perf_counter() - t0
+    if p.returncode != 0:
+        sys.exit(f"bench_startup: {' '.join(argv)} failed ({p.returncode}): "
+                 f"{p.stderr.strip().splitlines()[-1:]}")
+    info = {}
+    if "--json" in argv:
+        info = json.loads(p.stdout)
+    return wall, info
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--cold", action="store_true", help="also walk 20 steps without plan cache")
+    ap.add_argument("--only", nargs="*", help="run only these cases")
+    ap.add_argument("--pythonpath", help="package directory to measure instead")
+    ap.add_argument("--json", action="store_true", help="print one JSON object")
+    a = ap.parse_args()
+    with tempfile.TemporaryDirectory() as td:
+        todo = cases(Path(td), a.cold)
+        if a.only:
+            todo = {k: v for k, v in todo.items() if k in a.only}
+        load0 = os.getloadavg()
+        walls = {k: [] for k in todo}
+        sim = {}
+        for r in range(a.repeats + 1):           # round 0: warm-up, not counted
+            for k, (argv, env) in todo.items():
+                w, info = run_once(argv, env, a.pythonpath)
+                if r:
+                    walls[k].append(w)
+                if "sim_time_s" in info:
+                    sim[k] = info["sim_time_s"]
+            if not a.json:
+                print(f"round {r}/{a.repeats} done" + (" (warm-up)" if r == 0 else ""),
+                      file=sys.stderr, flush=True)
+        load1 = os.getloadavg()
+    report(walls, sim, load0, load1, a)
+
+
+def report(walls: dict, sim: dict, load0, load1, a) -> None:
+    med = {k: statistics.median(v) for k, v in walls.items()}
+    out = {"repeats": a.repeats, "pythonpath": a.pythonpath,
+           "loadavg_before": [round(x, 2) for x in load0],
+           "loadavg_after": [round(x, 2) for x in load1],
+           "median_s": {k: round(v, 3) for k, v in med.items()},
+           "min_s": {k: round(min(v), 3) for k, v in walls.items()},
+           "max_s": {k: round(max(v), 3) for k, v in walls.items()},
+           "ratios": {}}
+    R = out["ratios"]
+    for k in ("walk20", "walk20rec", "walk20cold"):
+        if k in med and k in sim:
+            R[f"{k}_realtime_factor"] = round(sim[k] / med[k], 2)
+    if "walk20rec" in med and "walk20" in med:
+        R["recording_overhead"] = round(med["walk20rec"] / med["walk20"] - 1.0, 3)
+    if "walk20" in med and "walk1" in med:
+        R["walk20_over_walk1"] = round(med["walk20"] / med["walk1"], 2)
+    if "walk1" in med and "import" in med:
+        R["walk1_over_import"] = round(med["walk1"] / med["import"], 2)
+    if a.json:
+        print(json.dumps(out))
+        return
+    print(f"process wall time, medians of {a.repeats} (min .. max), "
+          f"package {a.pythonpath or 'installed'}")
+    for k, v in med.items():
+        print(f"  {k:<11} {v:7.3f} s   ({out['min_s'][k]:.3f} .. {out['max_s'][k]:.3f})")
+    for k, v in R.items():
+        print(f"  {k:<28} {v}")
+    print(f"  load average before {out['loadavg_before']}, after {out['loadavg_after']}")
+
+
+if __name__ == "__main__":
+    main()
