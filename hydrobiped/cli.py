@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 from .cliargs import OneLineParser
@@ -25,6 +26,25 @@ COMMANDS = {
     "sweep": ("hydrobiped.cmd_sweep", "run a study (sweeps, Monte Carlo, gain search) on Ray"),
     "view": ("hydrobiped.cmd_view", "watch a walk or a bench case live in MuJoCo's viewer"),
 }
+
+# commands that never render with MuJoCo (no offscreen Renderer, no viewer)
+HEADLESS = frozenset({"walk"})
+
+
+def _import_mujoco_headless() -> None:
+    """Import MuJoCo with its OpenGL probe off (``MUJOCO_GL=disable``: its
+    import then skips loading GLFW, about 0.1 s of a walk's start-up).  The
+    variable is removed again at once, so nothing started later (a viewer, a
+    subprocess) inherits it; a value the user set is left alone."""
+    if "mujoco" in sys.modules or "MUJOCO_GL" in os.environ:
+        return
+    os.environ["MUJOCO_GL"] = "disable"
+    try:
+        import mujoco  # noqa: F401
+    except ImportError:
+        pass                       # reported by the command that needs it
+    finally:
+        del os.environ["MUJOCO_GL"]
 
 
 def _top_parser() -> argparse.ArgumentParser:
@@ -53,6 +73,8 @@ def main(argv: list[str] | None = None) -> int:
               f"(choose from {', '.join(COMMANDS)})", file=sys.stderr)
         return 2
     module_name, desc = COMMANDS[name]
+    if name in HEADLESS:
+        _import_mujoco_headless()
     try:
         mod = importlib.import_module(module_name)
     except ModuleNotFoundError as exc:

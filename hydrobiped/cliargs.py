@@ -24,7 +24,6 @@ import sys
 from pathlib import Path
 
 from .errors import UserError
-from .runlog import json_text
 
 __all__ = ["OneLineParser", "seed", "count", "number", "json_text", "print_json",
            "Progress", "reject_unused", "check_output", "check_suffix", "check_not_inputs",
@@ -106,6 +105,13 @@ def _range_text(lo: float, hi: float, lo_open: bool) -> str:
 
 
 # -- JSON (the writer is runlog.json_text) ------------------------------------
+
+def json_text(obj, indent: int | None = 2, sort_keys: bool = False) -> str:
+    """:func:`hydrobiped.runlog.json_text` (imported on use: ``runlog``
+    imports numpy, which ``hydrobiped --help`` does not need)."""
+    from .runlog import json_text as _json_text
+    return _json_text(obj, indent=indent, sort_keys=sort_keys)
+
 
 def print_json(obj, file=None) -> None:
     out = file if file is not None else sys.stdout
