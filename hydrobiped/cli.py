@@ -29,6 +29,9 @@ COMMANDS = {
 
 # commands that never render with MuJoCo (no offscreen Renderer, no viewer)
 HEADLESS = frozenset({"walk"})
+# commands whose process never needs pyarrow's pandas support (see
+# recording.pandas_free_arrow); not sweep (Ray, Parquet)
+PANDAS_FREE = frozenset({"walk", "bench"})
 
 
 def _import_mujoco_headless() -> None:
@@ -91,6 +94,8 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as exc:        # --help (0) or a bad option (2, one line printed)
         return int(exc.code or 0)
     args.argv = ["hydrobiped", *argv]
+    if name in PANDAS_FREE:
+        importlib.import_module(".recording", __package__).pandas_free_arrow()
     return _run(lambda: mod.run(args))
 
 

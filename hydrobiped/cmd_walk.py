@@ -131,7 +131,9 @@ def walk_joint_series(res, mjcf) -> dict:
     ``res.ctrl`` / ``res.actuator_force`` ((n, nu), if the walk kept them;
     else NaN).  Passive toes: no demand; torque of their spring-damper."""
     import mujoco
-    m = mujoco.MjModel.from_xml_path(str(mjcf))
+
+    from .recording import scene_model
+    m = scene_model(mjcf)          # compiled once, shared with the recording's scene
     n = res.time.size
     hinge = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
     names = [m.joint(j).name for j in hinge]

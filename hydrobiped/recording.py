@@ -30,6 +30,7 @@ import json
 import math
 import os
 import re
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable
@@ -332,6 +333,71 @@ def make_blueprint(kind: str, joint_names: Iterable[str], other_joints: Iterable
     return rrb.Blueprint(rrb.Horizontal(left, right, column_shares=[1, 1]), *panels)
 
 
+# ---------------------------------------------------------------- imports
+_PANDAS_FREE = False
+
+
+def pandas_free_arrow() -> None:
+    """Let the recording's first pyarrow conversion skip importing pandas.
+
+    pyarrow imports pandas (about 0.2 s, a quarter of a walk's recording
+    cost) the first time it converts any array, only to ask whether the
+    input is a pandas object; a recording passes numpy arrays only.  After
+    this call, the writer makes that one probe see no pandas (an import hook
+    that refuses ``pandas`` during one tiny conversion), so pyarrow goes on
+    as if pandas were not installed.  (With pyarrow 26 a later explicit
+    ``import pandas`` still gives working ``Table.to_pandas``.)  To be safe,
+    only a command-line process that records and then exits calls it
+    (``cli``, commands ``walk`` and ``bench``); library users and the test
+    suite keep pyarrow's default.  Without effect if pandas is already
+    imported."""
+    global _PANDAS_FREE
+    _PANDAS_FREE = True
+
+
+class _NoPandas:
+    """Import hook: ``import pandas`` raises ImportError while installed."""
+
+    @staticmethod
+    def find_spec(name, path=None, target=None):
+        if name == "pandas" or name.startswith("pandas."):
+            raise ImportError("pandas is not imported by a hydrobiped recording")
+        return None
+
+
+def _import_rerun():
+    import rerun as rr
+    if _PANDAS_FREE and "pandas" not in sys.modules:
+        import pyarrow as pa
+        sys.meta_path.insert(0, _NoPandas)
+        try:
+            pa.array(np.zeros(1, dtype=bool))   # pyarrow's one pandas probe
+        finally:
+            sys.meta_path.remove(_NoPandas)
+    return rr
+
+
+_MODELS: dict = {}
+
+
+def scene_model(mjcf):
+    """``mujoco.MjModel`` of the MJCF file ``mjcf``, compiled once per process
+    (about 90 ms for the robot's scene) and shared by read-only users (the
+    recording's scene, the walk's joint series).  Keyed by the resolved path
+    and the size and mtime of every MJCF file beside it (includes), so an
+    edited file is compiled again."""
+    import mujoco
+    p = Path(mjcf).resolve()
+    key = (str(p),) + tuple((f.name, f.stat().st_mtime_ns, f.stat().st_size)
+                            for f in sorted(p.parent.glob("*.xml")))
+    m = _MODELS.get(key)
+    if m is None:
+        m = mujoco.MjModel.from_xml_path(str(p))
+        _MODELS.clear()
+        _MODELS[key] = m
+    return m
+
+
 # ---------------------------------------------------------------- 3D: MuJoCo
 class MjScene:
     """Geoms of an MJCF model as Rerun shapes; body poses from qpos."""
@@ -340,7 +406,7 @@ class MjScene:
         import mujoco
         self.mujoco = mujoco
         try:
-            self.m = mujoco.MjModel.from_xml_path(str(mjcf))
+            self.m = scene_model(mjcf)
         except Exception as exc:  # noqa: BLE001 - mujoco raises ValueError / others
             raise UserError(f"{mjcf}: cannot load MJCF for the recording ({exc})") from None
         self.d = mujoco.MjData(self.m)
@@ -510,7 +576,7 @@ class _Writer:
 
     def __init__(self, path: Path, kind: str, joint_names: list[str], meta: dict,
                  window, mjcf=None, series_joints=()):
-        import rerun as rr
+        rr = _import_rerun()
         self.rr = rr
         self.kind = kind
         self.meta = dict(meta or {})
