@@ -3,8 +3,9 @@
 Runs each case as a fresh process, round-robin (so a burst of load on the
 shared machine hits every case alike), ``--repeats`` times after one
 uncounted warm-up round (fills the numba cache, the plan cache and the OS
-file cache), and prints medians, the ratios between cases and the load
-average before and after:
+file cache), and prints medians of the wall time and of the CPU time (user
++ sys of the child: less sensitive to the load of the shared machine), the
+ratios between cases and the load average before and after:
 
 * ``import``: ``python -c "import hydrobiped"``
 * ``help``: ``hydrobiped --help``
@@ -28,6 +29,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -54,21 +56,26 @@ def cases(tmp: Path, cold: bool) -> dict[str, tuple[list[str], dict]]:
     return out
 
 
-def run_once(argv: list[str], env_extra: dict, pythonpath: str | None) -> tuple[float, dict]:
+def _children_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def run_once(argv: list[str], env_extra: dict, pythonpath: str | None):
     env = dict(os.environ, **env_extra)
     if pythonpath:
         env["PYTHONPATH"] = pythonpath + os.pathsep + env.get("PYTHONPATH", "")
-    t0 = time.perf_counter()
+    c0, t0 = _children_cpu(), time.perf_counter()
     p = subprocess.run(argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                        text=True, check=False)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, _children_cpu() - c0
     if p.returncode != 0:
         sys.exit(f"bench_startup: {' '.join(argv)} failed ({p.returncode}): "
                  f"{p.stderr.strip().splitlines()[-1:]}")
     info = {}
     if "--json" in argv:
         info = json.loads(p.stdout)
-    return wall, info
+    return wall, cpu, info
 
 
 def main() -> None:
@@ -86,29 +93,33 @@ def main() -> None:
             todo = {k: v for k, v in todo.items() if k in a.only}
         load0 = os.getloadavg()
         walls = {k: [] for k in todo}
+        cpus = {k: [] for k in todo}
         sim = {}
         for r in range(a.repeats + 1):           # round 0: warm-up, not counted
             for k, (argv, env) in todo.items():
-                w, info = run_once(argv, env, a.pythonpath)
+                w, c, info = run_once(argv, env, a.pythonpath)
                 if r:
                     walls[k].append(w)
+                    cpus[k].append(c)
                 if "sim_time_s" in info:
                     sim[k] = info["sim_time_s"]
             if not a.json:
                 print(f"round {r}/{a.repeats} done" + (" (warm-up)" if r == 0 else ""),
                       file=sys.stderr, flush=True)
         load1 = os.getloadavg()
-    report(walls, sim, load0, load1, a)
+    report(walls, cpus, sim, load0, load1, a)
 
 
-def report(walls: dict, sim: dict, load0, load1, a) -> None:
+def report(walls: dict, cpus: dict, sim: dict, load0, load1, a) -> None:
     med = {k: statistics.median(v) for k, v in walls.items()}
+    cmed = {k: statistics.median(v) for k, v in cpus.items()}
     out = {"repeats": a.repeats, "pythonpath": a.pythonpath,
            "loadavg_before": [round(x, 2) for x in load0],
            "loadavg_after": [round(x, 2) for x in load1],
            "median_s": {k: round(v, 3) for k, v in med.items()},
            "min_s": {k: round(min(v), 3) for k, v in walls.items()},
            "max_s": {k: round(max(v), 3) for k, v in walls.items()},
+           "cpu_median_s": {k: round(v, 3) for k, v in cmed.items()},
            "ratios": {}}
     R = out["ratios"]
     for k in ("walk20", "walk20rec", "walk20cold"):
@@ -116,6 +127,7 @@ def report(walls: dict, sim: dict, load0, load1, a) -> None:
             R[f"{k}_realtime_factor"] = round(sim[k] / med[k], 2)
     if "walk20rec" in med and "walk20" in med:
         R["recording_overhead"] = round(med["walk20rec"] / med["walk20"] - 1.0, 3)
+        R["recording_overhead_cpu"] = round(cmed["walk20rec"] / cmed["walk20"] - 1.0, 3)
     if "walk20" in med and "walk1" in med:
         R["walk20_over_walk1"] = round(med["walk20"] / med["walk1"], 2)
     if "walk1" in med and "import" in med:
@@ -123,10 +135,11 @@ def report(walls: dict, sim: dict, load0, load1, a) -> None:
     if a.json:
         print(json.dumps(out))
         return
-    print(f"process wall time, medians of {a.repeats} (min .. max), "
+    print(f"process wall time, medians of {a.repeats} (min .. max; CPU time user+sys), "
           f"package {a.pythonpath or 'installed'}")
     for k, v in med.items():
-        print(f"  {k:<11} {v:7.3f} s   ({out['min_s'][k]:.3f} .. {out['max_s'][k]:.3f})")
+        print(f"  {k:<11} {v:7.3f} s   ({out['min_s'][k]:.3f} .. {out['max_s'][k]:.3f}; "
+              f"CPU {cmed[k]:.3f} s)")
     for k, v in R.items():
         print(f"  {k:<28} {v}")
     print(f"  load average before {out['loadavg_before']}, after {out['loadavg_after']}")
