@@ -17,11 +17,12 @@ ratios between cases and the load average before and after:
 
 ``--cold`` adds ``walk20cold``: ``walk --steps 20 --no-record`` with the plan
 cache switched off (``HYDROBIPED_PLAN_CACHE=off``), i.e. a first run of new
-walk parameters.  ``--pythonpath DIR`` runs every case against the package
-in DIR instead (e.g. an unpacked ``git archive main``: a baseline measured
-in the same session with the same interpreter and libraries).
+walk parameters.  ``--baseline DIR`` runs every case against the package
+in DIR too (e.g. an unpacked ``git archive main``), interleaved with the
+installed one in the same rounds: a baseline measured in the same run, with
+the same interpreter and libraries.
 
-    python scripts/bench_startup.py [--repeats 5] [--cold] [--json] [--pythonpath DIR]
+    python scripts/bench_startup.py [--repeats 5] [--cold] [--json] [--baseline DIR]
 """
 
 from __future__ import annotations
@@ -84,39 +85,56 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--cold", action="store_true", help="also walk 20 steps without plan cache")
     ap.add_argument("--only", nargs="*", help="run only these cases")
-    ap.add_argument("--pythonpath", help="package directory to measure instead")
+    ap.add_argument("--baseline", metavar="DIR",
+                    help="also measure the package in DIR (interleaved, same rounds) and "
+                         "print the ratios installed / baseline")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     a = ap.parse_args()
+    pkgs = {"installed": None, **({"baseline": a.baseline} if a.baseline else {})}
     with tempfile.TemporaryDirectory() as td:
         todo = cases(Path(td), a.cold)
         if a.only:
             todo = {k: v for k, v in todo.items() if k in a.only}
         load0 = os.getloadavg()
-        walls = {k: [] for k in todo}
-        cpus = {k: [] for k in todo}
+        walls = {p: {k: [] for k in todo} for p in pkgs}
+        cpus = {p: {k: [] for k in todo} for p in pkgs}
         sim = {}
         for r in range(a.repeats + 1):           # round 0: warm-up, not counted
             for k, (argv, env) in todo.items():
-                w, c, info = run_once(argv, env, a.pythonpath)
-                if r:
-                    walls[k].append(w)
-                    cpus[k].append(c)
-                if "sim_time_s" in info:
-                    sim[k] = info["sim_time_s"]
+                for p, path in pkgs.items():
+                    w, c, info = run_once(argv, env, path)
+                    if r:
+                        walls[p][k].append(w)
+                        cpus[p][k].append(c)
+                    if "sim_time_s" in info:
+                        sim[k] = info["sim_time_s"]
             if not a.json:
                 print(f"round {r}/{a.repeats} done" + (" (warm-up)" if r == 0 else ""),
                       file=sys.stderr, flush=True)
         load1 = os.getloadavg()
-    report(walls, cpus, sim, load0, load1, a)
-
-
-def report(walls: dict, cpus: dict, sim: dict, load0, load1, a) -> None:
-    med = {k: statistics.median(v) for k, v in walls.items()}
-    cmed = {k: statistics.median(v) for k, v in cpus.items()}
-    out = {"repeats": a.repeats, "pythonpath": a.pythonpath,
+    out = {"repeats": a.repeats, "baseline": a.baseline,
            "loadavg_before": [round(x, 2) for x in load0],
            "loadavg_after": [round(x, 2) for x in load1],
-           "median_s": {k: round(v, 3) for k, v in med.items()},
+           **{p: summary(walls[p], cpus[p], sim) for p in pkgs}}
+    if a.baseline:
+        out["installed_over_baseline"] = {
+            k: round(out["installed"]["median_s"][k] / out["baseline"]["median_s"][k], 3)
+            for k in todo}
+    if a.json:
+        print(json.dumps(out))
+        return
+    for p in pkgs:
+        show(p, pkgs[p], out[p], a.repeats)
+    if a.baseline:
+        print("  installed / baseline (wall medians): " + ", ".join(
+            f"{k} {v}" for k, v in out["installed_over_baseline"].items()))
+    print(f"  load average before {out['loadavg_before']}, after {out['loadavg_after']}")
+
+
+def summary(walls: dict, cpus: dict, sim: dict) -> dict:
+    med = {k: statistics.median(v) for k, v in walls.items()}
+    cmed = {k: statistics.median(v) for k, v in cpus.items()}
+    out = {"median_s": {k: round(v, 3) for k, v in med.items()},
            "min_s": {k: round(min(v), 3) for k, v in walls.items()},
            "max_s": {k: round(max(v), 3) for k, v in walls.items()},
            "cpu_median_s": {k: round(v, 3) for k, v in cmed.items()},
@@ -132,17 +150,17 @@ def report(walls: dict, cpus: dict, sim: dict, load0, load1, a) -> None:
         R["walk20_over_walk1"] = round(med["walk20"] / med["walk1"], 2)
     if "walk1" in med and "import" in med:
         R["walk1_over_import"] = round(med["walk1"] / med["import"], 2)
-    if a.json:
-        print(json.dumps(out))
-        return
-    print(f"process wall time, medians of {a.repeats} (min .. max; CPU time user+sys), "
-          f"package {a.pythonpath or 'installed'}")
-    for k, v in med.items():
-        print(f"  {k:<11} {v:7.3f} s   ({out['min_s'][k]:.3f} .. {out['max_s'][k]:.3f}; "
-              f"CPU {cmed[k]:.3f} s)")
-    for k, v in R.items():
+    return out
+
+
+def show(name: str, path, s: dict, repeats: int) -> None:
+    print(f"{name} ({path or 'the installed package'}): process wall time, medians of "
+          f"{repeats} (min .. max; CPU time user+sys)")
+    for k, v in s["median_s"].items():
+        print(f"  {k:<11} {v:7.3f} s   ({s['min_s'][k]:.3f} .. {s['max_s'][k]:.3f}; "
+              f"CPU {s['cpu_median_s'][k]:.3f} s)")
+    for k, v in s["ratios"].items():
         print(f"  {k:<28} {v}")
-    print(f"  load average before {out['loadavg_before']}, after {out['loadavg_after']}")
 
 
 if __name__ == "__main__":
