@@ -757,12 +757,11 @@ class _Writer:
                 if p.ndim == 2 and p.shape[1] == 2:
                     p = np.c_[p, np.zeros(len(p))]
                 if len(p) >= 2:
-                    strips.append(np.r_[p, p[:1]])
+                    strips.append(np.concatenate((p, p[:1])))     # closed
                     ln.append(1)
                 else:
                     ln.append(0)
-            rec.send_columns(E_SUPPORT, indexes=idx,
-                             columns=rr.LineStrips3D.columns(strips=strips).partition(ln))
+            rec.send_columns(E_SUPPORT, indexes=idx, columns=[_strips_column(rr, strips, ln)])
 
     def bench_frames(self, t: np.ndarray, theta: np.ndarray) -> None:
         rr, rec = self.rr, self.rec
@@ -784,6 +783,23 @@ class _Writer:
         rec.log(E_META_STATUS, rr.TextDocument(status), static=True)
         rec.flush()
         rec.disconnect()
+
+
+def _strips_column(rr, strips: list, lengths: list):
+    """The ``LineStrips3D`` strips column of ``strips`` ((k_i, 3) arrays of
+    any lengths), ``lengths[f]`` strips in frame f: the Arrow list array
+    rerun builds, made in one go (``LineStrips3D.columns`` converts a list
+    of strips one by one: about 50 us each, 900 per walk)."""
+    import pyarrow as pa
+    typ = rr.components.LineStrip3DBatch._ARROW_DATATYPE
+    pts = np.concatenate(strips) if strips else np.zeros((0, 3))
+    offsets = np.zeros(len(strips) + 1, dtype=np.int32)
+    np.cumsum([len(s) for s in strips], out=offsets[1:])
+    flat = pa.array(np.ascontiguousarray(pts, dtype=np.float32).ravel(), type=pa.float32())
+    inner = pa.FixedSizeListArray.from_arrays(flat, type=typ.value_type)
+    arr = pa.ListArray.from_arrays(pa.array(offsets), inner, type=typ)
+    return rr.ComponentColumn(rr.LineStrips3D.descriptor_strips(),
+                              rr.components.LineStrip3DBatch(arr), lengths=np.asarray(lengths))
 
 
 def _joint_matrix(j: JointLog, n: int) -> np.ndarray:
