@@ -1,7 +1,7 @@
 """``hydrobiped`` command line: one sub-command per module ``cmd_*``.
 
-Each command module defines ``HELP`` (one line), ``add_arguments(parser)`` and
-``run(args) -> int``.  Only the chosen command's module is imported, so
+Each command module defines ``add_arguments(parser)`` and ``run(args) ->
+int``; its one-line description is in ``COMMANDS``.  Only the chosen command's module is imported, so
 ``hydrobiped --help`` is instant.  User errors (bad files, bad options, bad
 data) print one line ``hydrobiped: error: ...`` and exit with code 2.
 """
@@ -78,14 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     module_name, desc = COMMANDS[name]
     if name in HEADLESS:
         _import_mujoco_headless()
-    try:
-        mod = importlib.import_module(module_name)
-    except ModuleNotFoundError as exc:
-        if exc.name == module_name:
-            print(f"hydrobiped: error: command {name!r} is not available in this build",
-                  file=sys.stderr)
-            return 2
-        raise
+    mod = importlib.import_module(module_name)
     parser = OneLineParser(prog=f"hydrobiped {name}", description=desc,
                            formatter_class=argparse.RawDescriptionHelpFormatter)
     mod.add_arguments(parser)

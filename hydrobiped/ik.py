@@ -247,8 +247,8 @@ def standing_com(robot: rb.Robot, pelvis_z: float, knee: float):
     d = m.createData()
     q = standing_guess(robot, pelvis_z, knee)
     # feet flat under the hips, pelvis height from the leg reach
-    thigh, shank = 0.369, 0.370
-    q[2] = -SOLE[2] + leg_reach(thigh, shank, knee) + 0.084
+    legs = leg_lengths(robot)
+    q[2] = -SOLE[2] + leg_reach(legs["thigh"], legs["shank"], knee) + legs["hip_drop"]
     h = knee / 2
     for s in rb.SIDES:
         q[robot.pin_q_index(f"{s}_hip_pitch")] = h
@@ -257,35 +257,72 @@ def standing_com(robot: rb.Robot, pelvis_z: float, knee: float):
     return q, com
 
 
+def _drop(m, parent: str, child: str) -> float:
+    """Length of the straight vertical chain of bodies from ``parent``'s
+    frame down to ``child``'s (their offsets along -z in the zero pose)."""
+    b, z = m.body(child).id, 0.0
+    while b != m.body(parent).id:
+        pos = m.body_pos[b]
+        if pos[0] != 0.0 or pos[1] != 0.0 or np.any(m.body_quat[b] != (1.0, 0.0, 0.0, 0.0)):
+            raise ValueError(f"MJCF: the leg from {parent} to {child} is not a straight "
+                             f"vertical chain (body {m.body(b).name})")
+        z += pos[2]
+        b = m.body_parentid[b]
+    return -z
+
+
+def leg_lengths(robot: rb.Robot, side: str = "left") -> dict:
+    """Leg segment lengths read from the MJCF (m): ``thigh`` (hip pitch to
+    knee), ``shank`` (knee to ankle pitch) and ``hip_drop`` (pelvis origin
+    down to the hip centre)."""
+    m = robot.mj_model
+
+    def body_of(joint):
+        return m.body(m.jnt_bodyid[m.joint(f"{side}_{joint}").id]).name
+    return {"thigh": _drop(m, body_of("hip_pitch"), body_of("knee")),
+            "shank": _drop(m, body_of("knee"), body_of("ankle_pitch")),
+            "hip_drop": -float(m.body_pos[m.body(body_of("hip_yaw")).id][2])}
+
+
 COARSE_B_ITER = 8   # iteration cap of the second coarse pass (see solve_gait)
 
 
-def solve_gait(robot: rb.Robot, params, coarse_dt: float = 0.02, zmp_passes: int | None = None):
-    """Gait plan + IK for ``params`` (a GaitParams): :func:`solve_gait_uncached`
-    through the plan cache (:mod:`hydrobiped.plancache`).  The result is a
-    pure function of the robot's Pinocchio model, its hip offsets, the
+def solve_gait(robot: rb.Robot, params, coarse_dt: float = 0.02, zmp_passes: int | None = None,
+               ground=None):
+    """Gait plan + IK for ``params`` (a GaitParams) on ``ground`` (a
+    terrain.Terrain or None: flat): :func:`solve_gait_uncached` through the
+    plan cache (:mod:`hydrobiped.plancache`).  The result is a pure function
+    of the robot's Pinocchio model, its hip offsets and leg lengths, the
     arguments and the package sources, which make the cache key; a later run
     with the same key loads it (bit for bit the same arrays) instead of
-    solving the IK again.  Returns (plan, IKResult, info dict)."""
+    solving the IK again.  A ``ground`` that is not a dataclass (no faithful
+    repr for the key) is solved without the cache.
+    Returns (plan, IKResult, info dict)."""
+    import dataclasses
+
     from . import plancache
+    if ground is not None and not dataclasses.is_dataclass(ground):
+        return solve_gait_uncached(robot, params, coarse_dt, zmp_passes, ground)
     parts = (type(params).__qualname__, repr(params), repr(float(coarse_dt)),
-             repr(zmp_passes), robot_key(robot))
-    return plancache.cached("gait", parts,
-                            lambda: solve_gait_uncached(robot, params, coarse_dt, zmp_passes))
+             repr(zmp_passes), type(ground).__qualname__, repr(ground), robot_key(robot))
+    return plancache.cached("gait", parts, lambda: solve_gait_uncached(
+        robot, params, coarse_dt, zmp_passes, ground))
 
 
 def robot_key(robot: rb.Robot) -> bytes:
     """What of ``robot`` the gait solution depends on, as bytes: its
     Pinocchio model (serialised: joints, placements, inertias, limits,
-    frames) and the hip offsets (from the MuJoCo model)."""
+    frames), the hip offsets and the leg lengths (from the MuJoCo model)."""
     import pickle
     hips = hip_offsets(robot)
+    legs = leg_lengths(robot)
     return pickle.dumps(robot.pin_model) + b"".join(
-        np.asarray(hips[s], np.float64).tobytes() for s in rb.SIDES)
+        np.asarray(hips[s], np.float64).tobytes() for s in rb.SIDES) + repr(
+        sorted(legs.items())).encode()
 
 
 def solve_gait_uncached(robot: rb.Robot, params, coarse_dt: float = 0.02,
-                        zmp_passes: int | None = None):
+                        zmp_passes: int | None = None, ground=None):
     """Gait plan + IK for ``params`` (a GaitParams), solved now.
 
     The pelvis height plan needs the pelvis horizontal trajectory, which the
@@ -304,21 +341,23 @@ def solve_gait_uncached(robot: rb.Robot, params, coarse_dt: float = 0.02,
     off = q_st[:2] - com_st[:2]
     solver = WholeBodyIK(robot)
     hips = hip_offsets(robot)
+    legs = leg_lengths(robot)
+    lk = {"thigh": legs["thigh"], "shank": legs["shank"]}
     pA = _replace(params, dt=coarse_dt, knee_min=max(params.knee_min, np.deg2rad(12)))
-    planA = gt.plan_gait(pA, zc, hip_offset=hips, com_offset_xy=-off)
+    planA = gt.plan_gait(pA, zc, hip_offset=hips, com_offset_xy=-off, ground=ground, **lk)
     resA = solver.solve_plan(planA)
     pB = _replace(params, dt=coarse_dt)
-    planB = gt.plan_gait(pB, zc, hip_offset=hips, pelvis_from_com=resA.q[:, :2])
+    planB = gt.plan_gait(pB, zc, hip_offset=hips, pelvis_from_com=resA.q[:, :2], ground=ground, **lk)
     # pass B only gives the pelvis xy for the fine passes; part of its
     # targets are out of reach (the knee limit binds), so it is capped
     solver.max_iter, full_iter = COARSE_B_ITER, solver.max_iter
     resB = solver.solve_plan(planB, resA.q[0])
     solver.max_iter = full_iter
-    plan = gt.plan_gait(params, zc, hip_offset=hips)
+    plan = gt.plan_gait(params, zc, hip_offset=hips, ground=ground, **lk)
     pxy = np.stack([np.interp(plan.t, planB.t, resB.q[:, i]) for i in range(2)], axis=1)
-    plan = gt.with_pelvis_xy(plan, pxy, hips, 0.369, 0.370)
+    plan = gt.with_pelvis_xy(plan, pxy, hips, legs["thigh"], legs["shank"])
     res = solver.solve_plan(plan, resB.q[0])
-    plan = gt.with_pelvis_xy(plan, res.q[:, :2], hips, 0.369, 0.370)
+    plan = gt.with_pelvis_xy(plan, res.q[:, :2], hips, legs["thigh"], legs["shank"])
     res2 = solver.solve_plan(plan, q_init=res.q)
     change = float(np.abs(res2.q[:, :2] - res.q[:, :2]).max())
     info = {"com_height": zc, "pelvis_xy_change": change}
@@ -338,7 +377,7 @@ def solve_gait_uncached(robot: rb.Robot, params, coarse_dt: float = 0.02,
                                     x0=np.zeros((2, 3)))
         plan = _replace(plan, com=plan.com + dcom,
                         com_vel=plan.com_vel + np.gradient(dcom, params.dt, axis=0))
-        plan = gt.with_pelvis_xy(plan, res2.q[:, :2] + dcom, hips, 0.369, 0.370)
+        plan = gt.with_pelvis_xy(plan, res2.q[:, :2] + dcom, hips, legs["thigh"], legs["shank"])
         res_prev = res2
         res2 = solver.solve_plan(plan, q_init=res2.q)
         info["zmp_error_before"] = float(np.abs(err).max())
