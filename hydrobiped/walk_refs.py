@@ -16,7 +16,7 @@ from collections import namedtuple
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import CubicSpline
+from .spline import CubicSpline
 
 from . import gait as gt
 from . import ik as ikm
