@@ -88,7 +88,8 @@ def main(argv: list[str] | None = None) -> int:
         return int(exc.code or 0)
     args.argv = ["hydrobiped", *argv]
     if name in PANDAS_FREE:
-        importlib.import_module(".recording", __package__).pandas_free_arrow()
+        from .recording import pandas_free_arrow
+        pandas_free_arrow()
     return _run(lambda: mod.run(args))
 
 
