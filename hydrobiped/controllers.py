@@ -64,7 +64,8 @@ from .circuit import (pack, pfcv_area, K_AC, K_AR, K_CDAV, K_DISP, K_NLIM, K_RHO
                       K_BULK, K_VC0, K_VR0, K_STROKE, K_PCD, K_DPCR)
 from .laws import orifice_flow
 from .linkage import geometry_array, kinematics
-from .params import UNIT, Model, ModelFileError, models_dir, q, read_toml, section_from
+from .params import (UNIT, Model, ModelFileError, field_key, models_dir, q, read_toml,
+                     section_from)
 from .runlog import MODE_FLOW, MODE_PRESSURE
 from .poppet import PoppetPredictor, port_flows, predict
 
@@ -184,21 +185,55 @@ CONTROLLER_SECTIONS = {"feedback": Feedback, "valves": ValveLaw,
                        "pressure_mode": PressureMode, "drive": Drive, "improved": Improved}
 
 
+# the controllers that may have their own tables ([own.NAME.feedback], .valves, .pressure_mode)
+OWN_NAMES = ("baseline", "proposed", "improved")
+OWN_SECTIONS = ("feedback", "valves", "pressure_mode")
+
+
 @dataclass(frozen=True)
 class ControllerParams:
+    """The gains of the three controllers.  The sections hold the shared
+    values; ``own`` holds (controller, section, field, SI value, shared value)
+    entries of a controller's own outer loop (file tables
+    ``[own.proposed.feedback]``, ...), applied by :meth:`for_controller` as long as
+    the shared value is still the one the entry was made against: a study
+    that sets a shared key (``feedback.kp_per_s``) sets it for every
+    controller."""
     feedback: Feedback = field(default_factory=Feedback)
     valves: ValveLaw = field(default_factory=ValveLaw)
     pressure_mode: PressureMode = field(default_factory=PressureMode)
     drive: Drive = field(default_factory=Drive)
     improved: Improved = field(default_factory=Improved)
+    own: tuple = ()
 
     def replace(self, **kw) -> "ControllerParams":
-        """``p.replace(**{"pressure_mode.v0_over_k": 1e-13})`` (SI values)."""
+        """``p.replace(**{"pressure_mode.v0_over_k": 1e-13})`` (SI values): a
+        shared value; ``p.replace(**{"proposed.feedback.kp": 20.0})``: that
+        controller's own value."""
         out = self
         for key, val in kw.items():
+            parts = key.split(".")
+            if len(parts) == 3:
+                name, sec, fld = parts
+                if name not in OWN_NAMES or sec not in OWN_SECTIONS:
+                    raise KeyError(f"{key}: not a controller's own key")
+                keep = tuple(o for o in out.own if o[:3] != (name, sec, fld))
+                shared = float(getattr(getattr(out, sec), fld))
+                out = dataclasses.replace(out, own=keep + ((name, sec, fld, float(val), shared),))
+                continue
             sec, _, fld = key.partition(".")
             cur = dataclasses.replace(getattr(out, sec), **{fld: val})
             out = dataclasses.replace(out, **{sec: cur})
+        return out
+
+    def for_controller(self, name: str) -> "ControllerParams":
+        """The gains controller ``name`` runs with: the shared values with its
+        own entries applied (and no ``own`` left)."""
+        out = dataclasses.replace(self, own=())
+        for who, sec, fld, val, shared in self.own:
+            if who == name and getattr(getattr(self, sec), fld) == shared:
+                out = dataclasses.replace(
+                    out, **{sec: dataclasses.replace(getattr(out, sec), **{fld: val})})
         return out
 
 
@@ -213,14 +248,35 @@ def load_controller_params(path: str | Path | None = None) -> ControllerParams:
     data, _ = read_toml(p, "controller file")
     out = ControllerParams()
     for sec, table in data.items():
-        if sec == "name":
+        if sec in ("name", "own"):
             continue
         if sec not in CONTROLLER_SECTIONS or not isinstance(table, dict):
             raise ModelFileError(f"{where}: [{sec}]: unknown section "
-                                 f"(known: {', '.join(CONTROLLER_SECTIONS)})")
+                                 f"(known: {', '.join((*CONTROLLER_SECTIONS, 'own'))})")
         out = dataclasses.replace(out, **{sec: section_from(
             f"{where}: [{sec}]", CONTROLLER_SECTIONS[sec], table, getattr(out, sec))})
-    return out
+    return dataclasses.replace(out, own=_own_entries(where, data, out))
+
+
+def _own_entries(where: str, data: dict, shared: ControllerParams) -> tuple:
+    """The (controller, section, field, SI value, shared value) entries of the tables
+    ``[own.NAME.feedback]`` / ``[own.NAME.valves]`` (a controller's own outer loop)."""
+    own = []
+    tables_of = data.get("own", {})
+    for name, tables in tables_of.items() if isinstance(tables_of, dict) else ():
+        if name not in OWN_NAMES or not isinstance(tables, dict):
+            raise ModelFileError(f"{where}: [own.{name}]: unknown controller "
+                                 f"(known: {', '.join(OWN_NAMES)})")
+        for sec, table in tables.items():
+            if sec not in OWN_SECTIONS:
+                raise ModelFileError(f"{where}: [own.{name}.{sec}]: unknown section "
+                                     f"(known: {', '.join(OWN_SECTIONS)})")
+            mine = section_from(f"{where}: [own.{name}.{sec}]", CONTROLLER_SECTIONS[sec], table,
+                                getattr(shared, sec))
+            own += [(name, sec, f.name, float(getattr(mine, f.name)),
+                     float(getattr(getattr(shared, sec), f.name)))
+                    for f in dataclasses.fields(mine) if field_key(f) in table]
+    return tuple(own)
 
 
 # -- signals ----------------------------------------------------------------------
@@ -452,12 +508,13 @@ def _select_mode(CP, CS, v_d, y):
     the port that the demanded motion must discharge through, until it seats
     that port; the side is latched meanwhile.  One mode cycle per demand
     reversal: a reversal that only the feedback asks for (an overshoot) is
-    left to flow mode."""
+    left to flow mode.  A demand at rest (no side yet) asks for no motion:
+    flow mode."""
     if CS[S_MODE] == MODE_FLOW:
         side = _demand_side(CP, CS, v_d)
         if CP[C_SIDE_DEMAND] < 0.5:     # legacy: the command's side, every reversal
             side, CS[S_ARMED] = CS[S_DIR], 1.0
-        if CS[S_ARMED] > 0.5 and _discharge_lift(CP, side, y) > CP[C_LIFT_ON]:
+        if side != 0.0 and CS[S_ARMED] > 0.5 and _discharge_lift(CP, side, y) > CP[C_LIFT_ON]:
             CS[S_MODE] = MODE_PRESSURE
             CS[S_DIR] = side
             CS[S_ARMED] = 0.0
@@ -619,7 +676,7 @@ class FlowControl:
 
     def __init__(self, model: Model, params: ControllerParams | None = None):
         self.model = model
-        self.params = params or load_controller_params()
+        self.params = (params or load_controller_params()).for_controller(self.name)
         self.CP, self.PP, self.g = controller_arrays(self.kind, model, self.params)
         self.CS = np.zeros(NCS)
         self._out = np.zeros(NCOUT)
@@ -634,7 +691,7 @@ class FlowControl:
         cs = self.CS
         cs[:] = 0.0
         cs[S_DIR] = 1.0             # +1 extending (cap meter-in), -1 retracting
-        cs[S_DDIR] = 1.0
+        cs[S_DDIR] = 0.0            # the demand's side: none until the demand moves
         cs[S_ARMED] = 1.0
         cs[S_TH_PREV] = math.nan    # finite-difference rate, compression feed-forward
         cs[S_F_REF_PREV] = math.nan

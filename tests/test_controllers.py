@@ -104,7 +104,8 @@ def test_predictor_matches_plant_poppet_with_exact_pressures():
 
 def test_controller_params_file_errors(tmp_path):
     p = load_controller_params()
-    assert p.pressure_mode.v0_over_k == pytest.approx(86.7e-15)
+    assert p.pressure_mode.v0_over_k == pytest.approx(104.1e-15, rel=1e-9)
+    assert p.for_controller("improved").pressure_mode.switch_dp == pytest.approx(0.0333e6)
     bad = tmp_path / "c.toml"
     bad.write_text("[feedback]\nkp = 3\n")
     with pytest.raises(ModelFileError, match="kp"):
@@ -128,3 +129,49 @@ def test_controller_own_model_mismatch():
         for _ in range(50):
             c.step(s, Demand(0.0), 1e-3)
     assert c2.pred.y > c1.pred.y > 0.0
+
+
+def test_own_outer_loop_tables(tmp_path):
+    """``[own.NAME.feedback]`` / ``[own.NAME.valves]``: that controller's own
+    outer loop on top of the shared tables; the others keep the shared
+    values; a study that sets a shared key sets it for every controller."""
+    f = tmp_path / "c.toml"
+    f.write_text("[feedback]\nkp_per_s = 10.0\n[own.proposed.feedback]\nkp_per_s = 20.0\n"
+                 "[own.proposed.valves]\nmeter_out_dp_mpa = 0.7\n")
+    p = load_controller_params(f)
+    m = load_model()
+    kp = {n: make_controller(n, m, p).params.feedback.kp for n in CONTROLLERS}
+    assert kp == {"baseline": 10.0, "proposed": 20.0, "improved": 10.0}
+    assert make_controller("proposed", m, p).params.valves.meter_out_dp == pytest.approx(0.7e6)
+    assert make_controller("improved", m, p).params.valves.meter_out_dp == \
+        p.valves.meter_out_dp
+    swept = p.replace(**{"feedback.kp": 12.0})
+    assert {n: swept.for_controller(n).feedback.kp for n in CONTROLLERS} == \
+        {"baseline": 12.0, "proposed": 12.0, "improved": 12.0}
+    mine = p.replace(**{"improved.feedback.kp": 30.0})
+    assert mine.for_controller("improved").feedback.kp == 30.0
+    assert mine.for_controller("baseline").feedback.kp == 10.0
+    for text, msg in (("[own.nobody.feedback]\nkp_per_s = 1.0\n", "unknown controller"),
+                      ("[own.proposed.drive]\nmax_slew_rpm_per_s = 1.0\n", "unknown section"),
+                      ("[own.proposed.feedback]\nkp = 1.0\n", "kp")):
+        f.write_text(text)
+        with pytest.raises(ModelFileError, match=msg):
+            load_controller_params(f)
+
+
+@pytest.mark.parametrize("name", ["proposed", "improved"])
+def test_no_pressure_mode_for_a_demand_at_rest(name):
+    """Fig. 5 selects the mode from the demanded motion: a demand at rest has
+    no discharge side, so a poppet that leaves a port open (here port B, the
+    poppet seated at A) is no reason for pressure mode.  (Before: the demand
+    side started as 'extending' and a step response began with a spurious
+    pressure-mode cycle.)"""
+    m = load_model()
+    c = make_controller(name, m)
+    c.reset(0.0)                                  # poppet at A: port B open
+    s = Sensors(0.0, 0.0, 0.0, 0.5e6, 0.5e6, 0.0, 0.0)
+    modes = {c.step(s, Demand(0.0), 1e-3).mode for _ in range(100)}
+    assert modes == {0}
+    # the first demanded motion that discharges through B does enter it
+    d = Demand(-0.1, -0.2)                        # lowering theta: extending, B discharges
+    assert any(c.step(s, d, 1e-3).mode == 1 for _ in range(20))
