@@ -149,6 +149,10 @@ class PressureMode:
     switch_dp: float = cq(0.3, "mpa", 0,
                           doc="least discharge pressure above the suction port in pressure "
                               "mode, so the poppet crosses promptly; 0: none and no flow cap")
+    rest_side: float = cq(0.0, "", -1, 1,
+                          doc="the demand's side before the demand first moves: 0 unknown, "
+                              "no pressure mode (bench); +1 assumed extending (robot, the "
+                              "former default for every controller)")
     side_from_demand: float = cq(1.0, "", 0, 1,
                                  doc="1: the discharge side of the mode selection is the "
                                      "demand's, one pressure-mode cycle per demand reversal "
@@ -325,13 +329,14 @@ CP_NAMES = (
     "lift_off", "predictor_substep", "leak_gain", "leak_at_measured",
     "load_compression_ff", "pm_opening", "switch_dp", "max_slew", "rate_gain",
     "switch_flow", "seat_anticipation", "expected_load_damping", "side_from_demand",
+    "rest_side",
 )
 (C_KIND, C_AC, C_AR, C_DISP_RPM, C_NLIM, C_RHO, C_CDAV, C_LX, C_KAR2, C_KAC2, C_VC0, C_VR0,
  C_STROKE, C_INERTIA, C_MGL, C_BJ, C_KP, C_KI, C_KF, C_TAU_HP, C_USE_LOAD, C_USE_TFF, C_SKP, C_SKD,
  C_TAU_W, C_CFF, C_U_IN, C_IN_SCALE, C_U_MIN, C_OUT_SCALE, C_VBAND, C_CGAIN,
  C_LIFT_ON, C_LIFT_OFF, C_PRED_H, C_LEAK_GAIN, C_LEAK_MEAS, C_LCFF,
  C_PM_OPEN, C_SWITCH_DP, C_SLEW, C_KD, C_Q_SWITCH, C_SEAT_ANT, C_IMP_LOAD,
- C_SIDE_DEMAND) = range(len(CP_NAMES))
+ C_SIDE_DEMAND, C_REST_SIDE) = range(len(CP_NAMES))
 NCP = len(CP_NAMES)
 
 # CS: the controller's state
@@ -508,8 +513,8 @@ def _select_mode(CP, CS, v_d, y):
     the port that the demanded motion must discharge through, until it seats
     that port; the side is latched meanwhile.  One mode cycle per demand
     reversal: a reversal that only the feedback asks for (an overshoot) is
-    left to flow mode.  A demand at rest (no side yet) asks for no motion:
-    flow mode."""
+    left to flow mode.  Before the demand first moves its side is
+    ``rest_side`` (0: unknown, no pressure mode)."""
     if CS[S_MODE] == MODE_FLOW:
         side = _demand_side(CP, CS, v_d)
         if CP[C_SIDE_DEMAND] < 0.5:     # legacy: the command's side, every reversal
@@ -638,6 +643,7 @@ def controller_arrays(kind: int, model: Model, params: ControllerParams):
     CP[C_PRED_H] = pm.predictor_substep
     CP[C_PM_OPEN], CP[C_SWITCH_DP] = pm.valve_opening, pm.switch_dp
     CP[C_SIDE_DEMAND] = 1.0 if pm.side_from_demand > 0.5 else 0.0
+    CP[C_REST_SIDE] = float(np.sign(pm.rest_side))
     # what the fully open PFCV port passes to tank at the switching pressure
     CP[C_Q_SWITCH] = orifice_flow(P[K_PCD] * pfcv_area(P, P[K_LX]), pm.switch_dp, P[K_RHO],
                                   P[K_DPCR])
@@ -691,7 +697,7 @@ class FlowControl:
         cs = self.CS
         cs[:] = 0.0
         cs[S_DIR] = 1.0             # +1 extending (cap meter-in), -1 retracting
-        cs[S_DDIR] = 0.0            # the demand's side: none until the demand moves
+        cs[S_DDIR] = self.CP[C_REST_SIDE]   # the demand's side until the demand moves
         cs[S_ARMED] = 1.0
         cs[S_TH_PREV] = math.nan    # finite-difference rate, compression feed-forward
         cs[S_F_REF_PREV] = math.nan

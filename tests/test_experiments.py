@@ -97,7 +97,7 @@ def test_target_baseline_in_paper_range_walking(table):
     assert 1.5 <= table["walking"]["baseline_max_err_deg"] <= 6.0
 
 
-@pytest.mark.xfail(strict=True, reason="stretch target missed: proposed 1.9 / 1.3 / 2.5 deg "
+@pytest.mark.xfail(strict=True, reason="stretch target missed: proposed 1.78 / 1.31 / 2.48 deg "
                    "vs paper 0.8 / 0.9 / 1.6")
 @pytest.mark.parametrize("case", list(MEASURED))
 def test_stretch_proposed_at_or_below_paper(table, case):

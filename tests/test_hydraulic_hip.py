@@ -39,8 +39,16 @@ def test_robot_params_file_is_the_bench_structure():
     b = load_controller_params()          # the bench file: robot additions off
     assert b.feedback.servo_kp == b.feedback.servo_kd == b.feedback.compression_ff == 0.0
     assert b.feedback.torque_feedforward == 0.0 and b.drive.max_slew == 50000.0
-    # the robot shares the bench's outer-loop gains, valve law and drive
-    assert p.feedback == b.feedback and p.valves == b.valves and p.drive == b.drive
+    # the robot keeps the gains its own rule chose (fewest falls, docs/control.md
+    # section 6: the former bench gains), shared by its three controllers; the bench
+    # controllers now each have their own (section 5)
+    assert (p.feedback.kp, p.feedback.ki) == (15.0, 5.0)
+    assert p.feedback.force_gain == pytest.approx(50e-6)
+    assert p.own == () and p.valves.meter_out_dp == pytest.approx(0.5e6)
+    # the demand's side before the demand first moves: assumed extending on the robot
+    # (standing from zero pressure), unknown on the bench (no pressure mode at rest)
+    assert p.pressure_mode.rest_side == 1.0 and b.pressure_mode.rest_side == 0.0
+    assert p.drive == b.drive
 
 
 def test_torque_identity_on_logged_state(hyd_walk):

@@ -266,10 +266,10 @@ seed = 0
     from hydrobiped.study.tune import run_tune
     res = run_tune(st, tmp_path / "out", workers=2)
     c = res["controllers"][0]
-    assert c["trials"] == 3 and c["shipped"] == {"feedback.kp_per_s": 15.0}
+    assert c["trials"] == 3 and c["shipped"] == {"feedback.kp_per_s": 22.3}
     assert c["best_criterion"] <= c["shipped_criterion"]
     tab = RowStore(tmp_path / "out").read()
-    assert tab.num_rows == 3 and 15.0 in tab.column("feedback.kp_per_s").to_pylist()
+    assert tab.num_rows == 3 and 22.3 in tab.column("feedback.kp_per_s").to_pylist()
 
 
 def test_readme_example_study_parses(tmp_path):
