@@ -16,7 +16,8 @@ Sign conventions: v > 0 extends the cylinder (lowers theta); the cap (node B
 side) is then the meter-in chamber and the pump runs at n < 0.  v < 0
 retracts (theta rises), the rod side (node A) is meter-in, n > 0.
 
-Outer loop (identical in all three controllers, same gains)::
+Outer loop (the same structure in all three controllers; each has its own
+gains, chosen by one rule, ``[own.NAME.*]`` tables of the controller file)::
 
     e    = theta_d - theta
     w_c  = omega_d + kp e + ki int(e)        joint-rate command (integrator held
