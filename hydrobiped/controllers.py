@@ -16,7 +16,8 @@ Sign conventions: v > 0 extends the cylinder (lowers theta); the cap (node B
 side) is then the meter-in chamber and the pump runs at n < 0.  v < 0
 retracts (theta rises), the rod side (node A) is meter-in, n > 0.
 
-Outer loop (identical in all three controllers, same gains)::
+Outer loop (the same structure in all three controllers; each has its own
+gains, chosen by one rule, ``[own.NAME.*]`` tables of the controller file)::
 
     e    = theta_d - theta
     w_c  = omega_d + kp e + ki int(e)        joint-rate command (integrator held
@@ -64,7 +65,8 @@ from .circuit import (pack, pfcv_area, K_AC, K_AR, K_CDAV, K_DISP, K_NLIM, K_RHO
                       K_BULK, K_VC0, K_VR0, K_STROKE, K_PCD, K_DPCR)
 from .laws import orifice_flow
 from .linkage import geometry_array, kinematics
-from .params import UNIT, Model, ModelFileError, models_dir, q, read_toml, section_from
+from .params import (UNIT, Model, ModelFileError, field_key, models_dir, q, read_toml,
+                     section_from)
 from .runlog import MODE_FLOW, MODE_PRESSURE
 from .poppet import PoppetPredictor, port_flows, predict
 
@@ -148,6 +150,10 @@ class PressureMode:
     switch_dp: float = cq(0.3, "mpa", 0,
                           doc="least discharge pressure above the suction port in pressure "
                               "mode, so the poppet crosses promptly; 0: none and no flow cap")
+    rest_side: float = cq(0.0, "", -1, 1,
+                          doc="the demand's side before the demand first moves: 0 unknown, "
+                              "no pressure mode (bench); +1 assumed extending (robot, the "
+                              "former default for every controller)")
     side_from_demand: float = cq(1.0, "", 0, 1,
                                  doc="1: the discharge side of the mode selection is the "
                                      "demand's, one pressure-mode cycle per demand reversal "
@@ -184,21 +190,55 @@ CONTROLLER_SECTIONS = {"feedback": Feedback, "valves": ValveLaw,
                        "pressure_mode": PressureMode, "drive": Drive, "improved": Improved}
 
 
+# the controllers that may have their own tables ([own.NAME.feedback], .valves, .pressure_mode)
+OWN_NAMES = ("baseline", "proposed", "improved")
+OWN_SECTIONS = ("feedback", "valves", "pressure_mode")
+
+
 @dataclass(frozen=True)
 class ControllerParams:
+    """The gains of the three controllers.  The sections hold the shared
+    values; ``own`` holds (controller, section, field, SI value, shared value)
+    entries of a controller's own outer loop (file tables
+    ``[own.proposed.feedback]``, ...), applied by :meth:`for_controller` as long as
+    the shared value is still the one the entry was made against: a study
+    that sets a shared key (``feedback.kp_per_s``) sets it for every
+    controller."""
     feedback: Feedback = field(default_factory=Feedback)
     valves: ValveLaw = field(default_factory=ValveLaw)
     pressure_mode: PressureMode = field(default_factory=PressureMode)
     drive: Drive = field(default_factory=Drive)
     improved: Improved = field(default_factory=Improved)
+    own: tuple = ()
 
     def replace(self, **kw) -> "ControllerParams":
-        """``p.replace(**{"pressure_mode.v0_over_k": 1e-13})`` (SI values)."""
+        """``p.replace(**{"pressure_mode.v0_over_k": 1e-13})`` (SI values): a
+        shared value; ``p.replace(**{"proposed.feedback.kp": 20.0})``: that
+        controller's own value."""
         out = self
         for key, val in kw.items():
+            parts = key.split(".")
+            if len(parts) == 3:
+                name, sec, fld = parts
+                if name not in OWN_NAMES or sec not in OWN_SECTIONS:
+                    raise KeyError(f"{key}: not a controller's own key")
+                keep = tuple(o for o in out.own if o[:3] != (name, sec, fld))
+                shared = float(getattr(getattr(out, sec), fld))
+                out = dataclasses.replace(out, own=keep + ((name, sec, fld, float(val), shared),))
+                continue
             sec, _, fld = key.partition(".")
             cur = dataclasses.replace(getattr(out, sec), **{fld: val})
             out = dataclasses.replace(out, **{sec: cur})
+        return out
+
+    def for_controller(self, name: str) -> "ControllerParams":
+        """The gains controller ``name`` runs with: the shared values with its
+        own entries applied (and no ``own`` left)."""
+        out = dataclasses.replace(self, own=())
+        for who, sec, fld, val, shared in self.own:
+            if who == name and getattr(getattr(self, sec), fld) == shared:
+                out = dataclasses.replace(
+                    out, **{sec: dataclasses.replace(getattr(out, sec), **{fld: val})})
         return out
 
 
@@ -213,14 +253,35 @@ def load_controller_params(path: str | Path | None = None) -> ControllerParams:
     data, _ = read_toml(p, "controller file")
     out = ControllerParams()
     for sec, table in data.items():
-        if sec == "name":
+        if sec in ("name", "own"):
             continue
         if sec not in CONTROLLER_SECTIONS or not isinstance(table, dict):
             raise ModelFileError(f"{where}: [{sec}]: unknown section "
-                                 f"(known: {', '.join(CONTROLLER_SECTIONS)})")
+                                 f"(known: {', '.join((*CONTROLLER_SECTIONS, 'own'))})")
         out = dataclasses.replace(out, **{sec: section_from(
             f"{where}: [{sec}]", CONTROLLER_SECTIONS[sec], table, getattr(out, sec))})
-    return out
+    return dataclasses.replace(out, own=_own_entries(where, data, out))
+
+
+def _own_entries(where: str, data: dict, shared: ControllerParams) -> tuple:
+    """The (controller, section, field, SI value, shared value) entries of the tables
+    ``[own.NAME.feedback]`` / ``[own.NAME.valves]`` (a controller's own outer loop)."""
+    own = []
+    tables_of = data.get("own", {})
+    for name, tables in tables_of.items() if isinstance(tables_of, dict) else ():
+        if name not in OWN_NAMES or not isinstance(tables, dict):
+            raise ModelFileError(f"{where}: [own.{name}]: unknown controller "
+                                 f"(known: {', '.join(OWN_NAMES)})")
+        for sec, table in tables.items():
+            if sec not in OWN_SECTIONS:
+                raise ModelFileError(f"{where}: [own.{name}.{sec}]: unknown section "
+                                     f"(known: {', '.join(OWN_SECTIONS)})")
+            mine = section_from(f"{where}: [own.{name}.{sec}]", CONTROLLER_SECTIONS[sec], table,
+                                getattr(shared, sec))
+            own += [(name, sec, f.name, float(getattr(mine, f.name)),
+                     float(getattr(getattr(shared, sec), f.name)))
+                    for f in dataclasses.fields(mine) if field_key(f) in table]
+    return tuple(own)
 
 
 # -- signals ----------------------------------------------------------------------
@@ -269,13 +330,14 @@ CP_NAMES = (
     "lift_off", "predictor_substep", "leak_gain", "leak_at_measured",
     "load_compression_ff", "pm_opening", "switch_dp", "max_slew", "rate_gain",
     "switch_flow", "seat_anticipation", "expected_load_damping", "side_from_demand",
+    "rest_side",
 )
 (C_KIND, C_AC, C_AR, C_DISP_RPM, C_NLIM, C_RHO, C_CDAV, C_LX, C_KAR2, C_KAC2, C_VC0, C_VR0,
  C_STROKE, C_INERTIA, C_MGL, C_BJ, C_KP, C_KI, C_KF, C_TAU_HP, C_USE_LOAD, C_USE_TFF, C_SKP, C_SKD,
  C_TAU_W, C_CFF, C_U_IN, C_IN_SCALE, C_U_MIN, C_OUT_SCALE, C_VBAND, C_CGAIN,
  C_LIFT_ON, C_LIFT_OFF, C_PRED_H, C_LEAK_GAIN, C_LEAK_MEAS, C_LCFF,
  C_PM_OPEN, C_SWITCH_DP, C_SLEW, C_KD, C_Q_SWITCH, C_SEAT_ANT, C_IMP_LOAD,
- C_SIDE_DEMAND) = range(len(CP_NAMES))
+ C_SIDE_DEMAND, C_REST_SIDE) = range(len(CP_NAMES))
 NCP = len(CP_NAMES)
 
 # CS: the controller's state
@@ -452,12 +514,13 @@ def _select_mode(CP, CS, v_d, y):
     the port that the demanded motion must discharge through, until it seats
     that port; the side is latched meanwhile.  One mode cycle per demand
     reversal: a reversal that only the feedback asks for (an overshoot) is
-    left to flow mode."""
+    left to flow mode.  Before the demand first moves its side is
+    ``rest_side`` (0: unknown, no pressure mode)."""
     if CS[S_MODE] == MODE_FLOW:
         side = _demand_side(CP, CS, v_d)
         if CP[C_SIDE_DEMAND] < 0.5:     # legacy: the command's side, every reversal
             side, CS[S_ARMED] = CS[S_DIR], 1.0
-        if CS[S_ARMED] > 0.5 and _discharge_lift(CP, side, y) > CP[C_LIFT_ON]:
+        if side != 0.0 and CS[S_ARMED] > 0.5 and _discharge_lift(CP, side, y) > CP[C_LIFT_ON]:
             CS[S_MODE] = MODE_PRESSURE
             CS[S_DIR] = side
             CS[S_ARMED] = 0.0
@@ -581,6 +644,7 @@ def controller_arrays(kind: int, model: Model, params: ControllerParams):
     CP[C_PRED_H] = pm.predictor_substep
     CP[C_PM_OPEN], CP[C_SWITCH_DP] = pm.valve_opening, pm.switch_dp
     CP[C_SIDE_DEMAND] = 1.0 if pm.side_from_demand > 0.5 else 0.0
+    CP[C_REST_SIDE] = float(np.sign(pm.rest_side))
     # what the fully open PFCV port passes to tank at the switching pressure
     CP[C_Q_SWITCH] = orifice_flow(P[K_PCD] * pfcv_area(P, P[K_LX]), pm.switch_dp, P[K_RHO],
                                   P[K_DPCR])
@@ -619,7 +683,7 @@ class FlowControl:
 
     def __init__(self, model: Model, params: ControllerParams | None = None):
         self.model = model
-        self.params = params or load_controller_params()
+        self.params = (params or load_controller_params()).for_controller(self.name)
         self.CP, self.PP, self.g = controller_arrays(self.kind, model, self.params)
         self.CS = np.zeros(NCS)
         self._out = np.zeros(NCOUT)
@@ -634,7 +698,7 @@ class FlowControl:
         cs = self.CS
         cs[:] = 0.0
         cs[S_DIR] = 1.0             # +1 extending (cap meter-in), -1 retracting
-        cs[S_DDIR] = 1.0
+        cs[S_DDIR] = self.CP[C_REST_SIDE]   # the demand's side until the demand moves
         cs[S_ARMED] = 1.0
         cs[S_TH_PREV] = math.nan    # finite-difference rate, compression feed-forward
         cs[S_F_REF_PREV] = math.nan
