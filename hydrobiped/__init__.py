@@ -12,27 +12,24 @@ line start fast):
 * ``read_dataset(path)`` / ``write_dataset``: the measured-data format;
   ``replay(dataset, model)``; ``diagnose(dataset, model)``.
 
-``attach``, ``replay`` and ``diagnose`` are functions here although
-submodules of the same names exist: import from those modules by
-``from hydrobiped.replay import ...``.
+The layers, and what each subpackage owns: docs/architecture.md.
 """
 
 from __future__ import annotations
 
 import importlib
-import sys
-import types
 
 __version__ = "0.1.0"
 
 _API = {
-    "attach": "attach", "HydraulicJoint": "attach", "AttachError": "attach",
-    "LeverArm": "linkage", "SliderCrank": "linkage", "FourBar": "linkage",
+    "attach": "joints.attach", "HydraulicJoint": "joints.attach", "AttachError": "joints.attach",
+    "LeverArm": "hydraulics.linkage", "SliderCrank": "hydraulics.linkage",
+    "FourBar": "hydraulics.linkage",
     "load_model": "params", "models_dir": "params", "Model": "params",
-    "Circuit": "circuit",
-    "make_controller": "controllers", "load_controller_params": "controllers",
-    "read_dataset": "dataset", "write_dataset": "dataset", "Dataset": "dataset",
-    "replay": "replay", "diagnose": "diagnose",
+    "Circuit": "hydraulics.circuit",
+    "make_controller": "control.controllers", "load_controller_params": "control.controllers",
+    "read_dataset": "ident.dataset", "write_dataset": "ident.dataset", "Dataset": "ident.dataset",
+    "replay": "ident.replay", "diagnose": "ident.diagnose",
 }
 __all__ = ["__version__", *_API]
 
@@ -49,40 +46,22 @@ def __dir__():
     return sorted(set(globals()) | set(_API))
 
 
-def _shadowing(name: str) -> property:
-    """The API function ``name`` over the submodule of the same name: the
-    import system's ``setattr(package, name, submodule)`` is ignored."""
-    def get(self):
-        return getattr(importlib.import_module(f".{name}", __name__), name)
-
-    def put(self, value):
-        if not isinstance(value, types.ModuleType):
-            raise AttributeError(f"hydrobiped.{name} is read-only")
-    return property(get, put)
-
-
-class _Package(types.ModuleType):
-    attach = _shadowing("attach")
-    replay = _shadowing("replay")
-    diagnose = _shadowing("diagnose")
-
-
-sys.modules[__name__].__class__ = _Package
 
 
 _STAMP: str | None = None
 
 
 def _sources_stamp() -> str:
-    """SHA-256 of every package source file (``hydrobiped/*.py``), computed
+    """SHA-256 of every package source file (``hydrobiped/**/*.py``), computed
     once per process; the key of the numba cache and of ``plancache``."""
     global _STAMP
     if _STAMP is None:
         import hashlib
         from pathlib import Path
         h = hashlib.sha256()
-        for p in sorted(Path(__file__).resolve().parent.glob("*.py")):
-            h.update(p.name.encode())
+        here = Path(__file__).resolve().parent
+        for p in sorted(here.rglob("*.py")):
+            h.update(p.relative_to(here).as_posix().encode())
             h.update(p.read_bytes())
         _STAMP = h.hexdigest()
     return _STAMP
@@ -107,7 +86,8 @@ def _refresh_numba_cache() -> None:
         sfile = cache / "numba-sources.stamp"
         if sfile.exists() and sfile.read_text() == stamp:
             return
-        stale = list(cache.glob("*.nbi")) + list(cache.glob("*.nbc"))
+        pkg = cache.parent            # every subpackage has its own __pycache__
+        stale = list(pkg.rglob("__pycache__/*.nbi")) + list(pkg.rglob("__pycache__/*.nbc"))
         for f in stale + list((cache / "plans").glob("*.pkl")):
             f.unlink(missing_ok=True)
         cache.mkdir(exist_ok=True)

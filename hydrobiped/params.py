@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import UserError
+from hydrobiped.errors import UserError
 
 __all__ = [
     "ModelFileError",

@@ -3,7 +3,7 @@ walk) and what sits on top of them (summaries, Rerun recording, review).
 
 All arrays are SI (Pa, m, rad, rpm for pump speeds) and sampled on the run's
 time vector ``t`` (s).  Physics modules never import the recorder; they fill a
-:class:`RunLog` and the CLI hands it to :mod:`hydrobiped.recording`.
+:class:`RunLog` and the CLI hands it to :mod:`hydrobiped.record.recording`.
 """
 
 from __future__ import annotations

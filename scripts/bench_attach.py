@@ -22,7 +22,7 @@ import mujoco
 import numpy as np
 
 import hydrobiped
-from hydrobiped.hydraulic_hip import HydraulicHips
+from hydrobiped.robot.hydraulic_hip import HydraulicHips
 
 ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 ap.add_argument("--steps", type=int, default=5000)

@@ -26,9 +26,9 @@ import time
 import mujoco
 import numpy as np
 
-from hydrobiped.bench import simulate, valves_closed_inputs
-from hydrobiped.circuit import Circuit, with_integrator
-from hydrobiped.experiments import CASES, run_case
+from hydrobiped.hydraulics.openloop import simulate, valves_closed_inputs
+from hydrobiped.hydraulics.circuit import Circuit, with_integrator
+from hydrobiped.control.experiments import CASES, run_case
 from hydrobiped.params import load_model
 
 PENDULUM = """<mujoco><option timestep="0.001"/><worldbody>

@@ -25,9 +25,9 @@ import time
 
 import mujoco
 
-from hydrobiped import walk
-from hydrobiped.hydraulic_hip import HydraulicHips
-from hydrobiped.robot import SCENE_PATH
+from hydrobiped.robot import walk
+from hydrobiped.robot.hydraulic_hip import HydraulicHips
+from hydrobiped.robot.model import SCENE_PATH
 
 
 def main():

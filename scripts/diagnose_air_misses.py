@@ -32,11 +32,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from test_diagnose_bench import CASES, IDS, bench_case  # noqa: E402
 
-from hydrobiped.calibration import NUISANCES  # noqa: E402
-from hydrobiped.diagnose import _setup, diagnose  # noqa: E402
-from hydrobiped.diagnose_fit import (Candidate, FitProblem, criterion, fill,  # noqa: E402
+from hydrobiped.ident.calibration import NUISANCES  # noqa: E402
+from hydrobiped.ident.diagnose import _setup, diagnose  # noqa: E402
+from hydrobiped.ident.fit import (Candidate, FitProblem, criterion, fill,  # noqa: E402
                                      final_lsq, score)
-from hydrobiped.noise_model import NoiseModel, white_noise_model  # noqa: E402
+from hydrobiped.ident.noise_model import NoiseModel, white_noise_model  # noqa: E402
 
 
 def oracle(ds, m, d, effects, truth, rig, nfev: int):

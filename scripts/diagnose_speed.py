@@ -46,9 +46,9 @@ BENCH = ["--noise-mpa", "0.02", "--noise-tau", "0.005", "--substep", "1.25e-5",
 
 BASELINE = """
 import json, sys
-from hydrobiped import diagnose_fit
-from hydrobiped.dataset import read_dataset
-from hydrobiped.diagnose import diagnose
+from hydrobiped.ident import fit as diagnose_fit
+from hydrobiped.ident.dataset import read_dataset
+from hydrobiped.ident.diagnose import diagnose
 from hydrobiped.params import load_model
 diagnose_fit.FINAL_REFRESH = 0
 d = diagnose(read_dataset(sys.argv[1]), load_model())
@@ -56,9 +56,9 @@ print(json.dumps({"cause": d.cause, "gain": d.gain, "workers": d.workers}))
 """
 REPLAY = """
 import sys, time
-from hydrobiped.dataset import read_dataset
+from hydrobiped.ident.dataset import read_dataset
 from hydrobiped.params import load_model
-from hydrobiped.replay import replay
+from hydrobiped.ident.replay import replay
 ds, m = read_dataset(sys.argv[1]), load_model()
 replay(ds, m)
 ts = []

@@ -17,7 +17,7 @@ effect on.
 
 How: the tests run in a subprocess with this file loaded as a pytest plugin
 (``-p mutation_check``); the plugin wraps ``pack`` and ``geometry_array`` in
-``hydrobiped.circuit`` and ``hydrobiped.bench``.  The reference runs are the
+``hydrobiped.hydraulics.circuit`` and ``hydrobiped.hydraulics.openloop``.  The reference runs are the
 same for every mutation, so they are memoised in a temporary folder
 (``HYDROBIPED_REFERENCE_CACHE``) by a first, unperturbed run, which must
 pass.  Exit code 0 when every used constant is caught, 1 otherwise, 2 on bad
@@ -63,8 +63,8 @@ def pytest_configure(config):
     target = os.environ.get(ENV_FIELD)
     if not target:
         return
-    import hydrobiped.bench as bench
-    import hydrobiped.circuit as circuit
+    import hydrobiped.hydraulics.openloop as bench
+    import hydrobiped.hydraulics.circuit as circuit
     sec, name = target.split(".")
     factor = float(os.environ.get(ENV_FACTOR, "1"))
     delta = float(os.environ.get(ENV_DELTA, "0"))

@@ -20,10 +20,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from hydrobiped import walk as wk  # noqa: E402
-from hydrobiped.cmd_walk import build_runlog, walk_summary  # noqa: E402
-from hydrobiped.hydraulic_hip import HydraulicHips  # noqa: E402
-from hydrobiped.plots import plot_joint_runs  # noqa: E402
+from hydrobiped.robot import walk as wk  # noqa: E402
+from hydrobiped.cli.walk import build_runlog, walk_summary  # noqa: E402
+from hydrobiped.robot.hydraulic_hip import HydraulicHips  # noqa: E402
+from hydrobiped.record.plots import plot_joint_runs  # noqa: E402
 
 CONTROLLERS = ("baseline", "proposed", "improved")
 

@@ -12,8 +12,8 @@ from dataclasses import replace
 
 sys.path.insert(0, ".")
 sys.path.insert(0, "scripts")
-from hydrobiped import gait as gt  # noqa: E402
-from hydrobiped import walk as wk  # noqa: E402
+from hydrobiped.robot import gait as gt  # noqa: E402
+from hydrobiped.robot import walk as wk  # noqa: E402
 from robustness_pushes import hips_for  # noqa: E402
 
 

@@ -14,8 +14,8 @@ import sys
 import time
 
 sys.path.insert(0, ".")
-from hydrobiped import walk as wk  # noqa: E402
-from hydrobiped.disturbance import Push  # noqa: E402
+from hydrobiped.robot import walk as wk  # noqa: E402
+from hydrobiped.robot.disturbance import Push  # noqa: E402
 
 CASES = {
     "none": [],
@@ -31,7 +31,7 @@ CASES = {
 def hips_for(name, seed, steps):
     if name == "servo":
         return wk.ServoHipActuator()
-    from hydrobiped.hydraulic_hip import (HydraulicHips, load_robot_controller_params,
+    from hydrobiped.robot.hydraulic_hip import (HydraulicHips, load_robot_controller_params,
                                           robot_hip_model_path)
     from hydrobiped.params import load_model
     return HydraulicHips(name, model=load_model(robot_hip_model_path()), seed=seed,

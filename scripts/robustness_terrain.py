@@ -12,8 +12,8 @@ import sys
 import time
 
 sys.path.insert(0, ".")
-from hydrobiped import walk as wk  # noqa: E402
-from hydrobiped.terrain import Terrain  # noqa: E402
+from hydrobiped.robot import walk as wk  # noqa: E402
+from hydrobiped.robot.terrain import Terrain  # noqa: E402
 
 sys.path.insert(0, "scripts")
 from robustness_pushes import hips_for  # noqa: E402

@@ -17,8 +17,8 @@ import hashlib
 
 import numpy as np
 
-from hydrobiped.bench import simulate, static_state, valves_closed_inputs
-from hydrobiped.circuit import MECH_PRESCRIBED
+from hydrobiped.hydraulics.openloop import simulate, static_state, valves_closed_inputs
+from hydrobiped.hydraulics.circuit import MECH_PRESCRIBED
 from hydrobiped.params import load_model
 
 
@@ -47,7 +47,7 @@ def main():
     a = ap.parse_args()
     model = load_model(a.model)
     if a.integrator is not None:
-        from hydrobiped.circuit import with_integrator
+        from hydrobiped.hydraulics.circuit import with_integrator
         model = with_integrator(model, a.integrator)
     total = hashlib.sha256()
     for name, tr in runs(model):

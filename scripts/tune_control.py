@@ -26,8 +26,8 @@ from __future__ import annotations
 import json
 import sys
 
-from hydrobiped.controllers import load_controller_params
-from hydrobiped.experiments import CASES, CONTROLLER_NAMES, run_case, step_damping
+from hydrobiped.control.controllers import load_controller_params
+from hydrobiped.control.experiments import CASES, CONTROLLER_NAMES, run_case, step_damping
 from hydrobiped.params import load_model
 
 MIN_ZETA, LAG, LAG_GROWTH = 0.35, 0.01, 1.25

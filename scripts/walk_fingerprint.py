@@ -19,8 +19,8 @@ import sys
 
 import numpy as np
 
-from hydrobiped import walk
-from hydrobiped.hydraulic_hip import HydraulicHips
+from hydrobiped.robot import walk
+from hydrobiped.robot.hydraulic_hip import HydraulicHips
 
 CASES = (("proposed", 0), ("improved", 1), ("baseline", 2), ("servo", 0))
 

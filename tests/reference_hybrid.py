@@ -54,7 +54,7 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from hydrobiped.linkage import geometry_array, kinematics
+from hydrobiped.hydraulics.linkage import geometry_array, kinematics
 
 P_ATM = 0.1013e6          # Pa, for the entrained-air law
 V_FRICTION = 1e-3         # m/s, the tanh width of the seal friction

@@ -1,9 +1,9 @@
-"""The actuation counters (hydrobiped/actuation.py) on signals with known counts."""
+"""The actuation counters (hydrobiped/control/actuation.py) on signals with known counts."""
 import math
 
 import numpy as np
 
-from hydrobiped.actuation import ACTUATION_KEYS, actuation_stats, turning_points
+from hydrobiped.control.actuation import ACTUATION_KEYS, actuation_stats, turning_points
 from hydrobiped.runlog import JointLog
 
 

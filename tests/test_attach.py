@@ -18,13 +18,13 @@ import numpy as np
 import pytest
 
 import hydrobiped
-from hydrobiped.attach import AttachError, _dispatch
-from hydrobiped.circuit import MECH_PRESCRIBED, Circuit
-from hydrobiped.controllers import Demand, load_controller_params, make_controller
-from hydrobiped.linkage import FourBar, LeverArm, SliderCrank
-from hydrobiped.mjcf_joints import declared_joints
+from hydrobiped.joints.attach import AttachError, _dispatch
+from hydrobiped.hydraulics.circuit import MECH_PRESCRIBED, Circuit
+from hydrobiped.control.controllers import Demand, load_controller_params, make_controller
+from hydrobiped.hydraulics.linkage import FourBar, LeverArm, SliderCrank
+from hydrobiped.joints.mjcf import declared_joints
 from hydrobiped.params import load_model, models_dir
-from hydrobiped.sensors import SensorModel
+from hydrobiped.hydraulics.sensors import SensorModel
 
 ROOT = Path(__file__).resolve().parent.parent
 ARM = models_dir() / "hydraulic_arm.xml"
@@ -296,12 +296,12 @@ def test_declaration_linkages_and_overrides():
 
 @pytest.mark.parametrize("controller", ["baseline", "proposed"])
 def test_mujoco_copy_of_the_bench_reproduces_the_bench(controller):
-    """The bench's pendulum as a MuJoCo model (hydrobiped.live) with the
+    """The bench's pendulum as a MuJoCo model (hydrobiped.record.live) with the
     hydraulic joint attached tracks sine-0.25 like the bench, whose circuit
     integrates the pendulum itself (one-step explicit coupling, circuit
     starting at rest: measured 1.52 vs 1.58 deg baseline, 0.86 vs 0.93 proposed)."""
-    from hydrobiped import experiments as ex
-    from hydrobiped.live import bench_pendulum_xml
+    from hydrobiped.control import experiments as ex
+    from hydrobiped.record.live import bench_pendulum_xml
     model = load_model()
     m = mujoco.MjModel.from_xml_string(bench_pendulum_xml(model))
     case = ex.CASES["sine-0.25"]
@@ -316,8 +316,8 @@ def test_mujoco_copy_of_the_bench_reproduces_the_bench(controller):
 
 def test_live_bench_and_walk_with_a_stand_in_viewer():
     """hydrobiped view's loops, headless: the viewer is synced, closing it ends the run."""
-    from hydrobiped import live
-    from hydrobiped.walk import ServoHipActuator
+    from hydrobiped.record import live
+    from hydrobiped.robot.walk import ServoHipActuator
 
     class Viewer:
         def __init__(self, m, d, closes_after=10**9):

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from hydrobiped.bench import poppet_switches, simulate, static_state, valves_closed_inputs
-from hydrobiped.circuit import (ACC_NAMES, K_PCD, MECH_PRESCRIBED, Circuit, Z_PA, Z_PB,
+from hydrobiped.hydraulics.openloop import poppet_switches, simulate, static_state, valves_closed_inputs
+from hydrobiped.hydraulics.circuit import (ACC_NAMES, K_PCD, MECH_PRESCRIBED, Circuit, Z_PA, Z_PB,
                                 Z_PC, Z_Y, cylinder_force, pfcv_area)
 from hydrobiped.params import Model
 
@@ -272,7 +272,7 @@ def test_implicit_jacobian_against_finite_differences(effects):
     random states (orifices near and far from dp_cr, reliefs open, the
     poppet mid-stroke, valves part open).  Achieved: 6e-8 of each column's
     largest entry (the FD's own error); limit about 1e-4."""
-    from hydrobiped.circuit import NFLOW, NW, _jacobian, _rhs
+    from hydrobiped.hydraulics.circuit import NFLOW, NW, _jacobian, _rhs
     m = M.replace(effects=effects)
     c = Circuit(m)
     rng = np.random.default_rng(3)
@@ -299,7 +299,7 @@ def test_implicit_jacobian_against_finite_differences(effects):
 def _poppet_fine(P, y, yd, f0, f1, h, nsub=200000):
     """The explicit kernel's own semi-implicit poppet step at h / nsub (its
     error halves with the step) under the linearly varying force."""
-    from hydrobiped.circuit import K_AP, _poppet
+    from hydrobiped.hydraulics.circuit import K_AP, _poppet
     ap = P[K_AP]
     for i in range(nsub):
         f = f0 + (f1 - f0) * (i + 0.5) / nsub
@@ -318,7 +318,7 @@ def test_implicit_poppet_closed_form_against_fine_integration(y0, yd0, f0, f1):
     """The closed-form poppet with located events over a 5 ms step against
     200,000 sub-steps of the explicit kernel's poppet.  Achieved: 8e-11 m,
     6e-9 m/s (the fine run's own first-order error); limits 1e-9 m, 1e-6 m/s (of a 2 mm stroke, ~50 mm/s)."""
-    from hydrobiped.circuit import _poppet_exact
+    from hydrobiped.hydraulics.circuit import _poppet_exact
     P = Circuit(M).P
     h = 5e-3
     y, yd, _ = _poppet_exact(P, y0, yd0, f0, f1, h)
@@ -332,7 +332,7 @@ def test_implicit_takes_one_substep_per_control_step():
     per 1 ms step except where a poppet seat event or a floor contact cuts
     it, or the error control shortens it (measured: 12,115 sub-steps for
     12,000 steps)."""
-    from hydrobiped.circuit import NACC, advance, with_integrator
+    from hydrobiped.hydraulics.circuit import NACC, advance, with_integrator
     m = with_integrator(M, "implicit")
     c = Circuit(m)
     t, u = valves_closed_inputs(duration=12.0)

@@ -22,12 +22,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hydrobiped.bench import simulate, static_state
+from hydrobiped.hydraulics.openloop import simulate, static_state
 from hydrobiped.cli import main
-from hydrobiped.cliargs import Progress, json_text
-from hydrobiped.dataset import DataError, read_dataset, write_dataset
+from hydrobiped.cli.args import Progress, json_text
+from hydrobiped.ident.dataset import DataError, read_dataset, write_dataset
 from hydrobiped.params import Model
-from hydrobiped.plausible import limits_of
+from hydrobiped.ident.plausible import limits_of
 
 
 def _strict(text: str):
@@ -101,7 +101,7 @@ def test_version(capsys):
 
 
 def test_bench_help_lists_cases_and_defaults(capsys):
-    from hydrobiped.cmd_bench import CASE_HELP, CASES
+    from hydrobiped.cli.bench import CASE_HELP, CASES
     assert main(["bench", "--help"]) == 0
     out = capsys.readouterr().out
     lines = out.splitlines()
@@ -120,7 +120,7 @@ class _Captured(Exception):
 def test_seed_zero_reaches_robustness_and_default_stays_the_studys(monkeypatch, capsys):
     """--seed 0 is passed as 0 (it used to become 1); no --seed: the study's
     own default; --controller restricts the controllers."""
-    from hydrobiped import experiments as ex
+    from hydrobiped.control import experiments as ex
     seen = []
 
     def fake(**kw):
@@ -143,7 +143,7 @@ def test_seed_zero_reaches_robustness_and_default_stays_the_studys(monkeypatch, 
 
 
 def test_tune_passes_the_controller(monkeypatch, capsys):
-    from hydrobiped import experiments as ex
+    from hydrobiped.control import experiments as ex
     seen = []
 
     def fake(**kw):

@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from hydrobiped.bench import TRACE_COLUMNS, simulate, static_state, trace_force
-from hydrobiped.dataset import OPTIONAL, REQUIRED, read_dataset, write_dataset
+from hydrobiped.hydraulics.openloop import TRACE_COLUMNS, simulate, static_state, trace_force
+from hydrobiped.ident.dataset import OPTIONAL, REQUIRED, read_dataset, write_dataset
 from hydrobiped.params import load_model
-from hydrobiped.recording import _measured_joint
+from hydrobiped.record.recording import _measured_joint
 from hydrobiped.runlog import COLUMNS, JointLog, columns_from_joint, columns_from_trace
 
 
@@ -44,7 +44,7 @@ def test_joint_log_round_trips_through_a_dataset_file(tmp_path):
 @pytest.mark.parametrize("theta0_deg", [-20.0, 15.0])
 def test_trace_force_holds_the_load_at_rest(theta0_deg):
     """Statics: at rest the cylinder's torque F dx/dtheta carries m g l sin(theta)."""
-    from hydrobiped.linkage import geometry_array, kinematics
+    from hydrobiped.hydraulics.linkage import geometry_array, kinematics
     m = load_model()
     th0 = math.radians(theta0_deg)
     t = np.arange(0.0, 0.05, 1e-3)

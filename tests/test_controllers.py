@@ -4,13 +4,13 @@ import math
 import numpy as np
 import pytest
 
-from hydrobiped.circuit import Circuit, Z_Y, Z_YD
-from hydrobiped.bench import static_state
-from hydrobiped.controllers import (CONTROLLERS, Demand, load_controller_params,
+from hydrobiped.hydraulics.circuit import Circuit, Z_Y, Z_YD
+from hydrobiped.hydraulics.openloop import static_state
+from hydrobiped.control.controllers import (CONTROLLERS, Demand, load_controller_params,
                                     make_controller)
 from hydrobiped.params import ModelFileError, load_model
-from hydrobiped.poppet import PoppetPredictor
-from hydrobiped.sensors import SensorModel, Sensors
+from hydrobiped.control.poppet import PoppetPredictor
+from hydrobiped.hydraulics.sensors import SensorModel, Sensors
 
 
 def _closed_loop(name, garbage=False, steps=1500):

@@ -29,12 +29,12 @@ import numpy as np
 import pytest
 
 from hydrobiped.cli import main
-from hydrobiped.dataset import Dataset, write_dataset
-from hydrobiped.diagnose import diagnose
-from hydrobiped.effects import draw_plausible, EQUIVALENT, get_effect
+from hydrobiped.ident.dataset import Dataset, write_dataset
+from hydrobiped.ident.diagnose import diagnose
+from hydrobiped.ident.effects import draw_plausible, EQUIVALENT, get_effect
 from hydrobiped.params import load_model
-from hydrobiped.replay import replay
-from hydrobiped.synth import make_dataset
+from hydrobiped.ident.replay import replay
+from hydrobiped.ident.synth import make_dataset
 
 DURATION = 6.0
 NOISE_MPA = 0.02

@@ -34,12 +34,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hydrobiped.calibration import NUISANCES, OFFSET_RANGE_MPA
-from hydrobiped.dataset import Dataset
-from hydrobiped.diagnose import diagnose
-from hydrobiped.effects import draw_plausible, EQUIVALENT, get_effect
+from hydrobiped.ident.calibration import NUISANCES, OFFSET_RANGE_MPA
+from hydrobiped.ident.dataset import Dataset
+from hydrobiped.ident.diagnose import diagnose
+from hydrobiped.ident.effects import draw_plausible, EQUIVALENT, get_effect
 from hydrobiped.params import load_model
-from hydrobiped.synth import make_dataset
+from hydrobiped.ident.synth import make_dataset
 
 TOL = 0.30
 FINE_SUBSTEP = 6.25e-6

@@ -136,10 +136,10 @@ def test_make_data_coloured_noise_and_offsets(tmp_path):
 def test_result_does_not_depend_on_the_number_of_workers():
     from pathlib import Path
 
-    from hydrobiped.dataset import Dataset
-    from hydrobiped.diagnose import diagnose
+    from hydrobiped.ident.dataset import Dataset
+    from hydrobiped.ident.diagnose import diagnose
     from hydrobiped.params import load_model
-    from hydrobiped.synth import make_dataset
+    from hydrobiped.ident.synth import make_dataset
 
     m = load_model()
     cols, side, _ = make_dataset(m, "valves-closed", {"motor_lag": {"tau_m": 0.02}}, 0.02,

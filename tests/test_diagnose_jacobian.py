@@ -10,13 +10,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hydrobiped.calibration import NUISANCES
-from hydrobiped.dataset import Dataset
-from hydrobiped.diagnose import _setup
-from hydrobiped.diagnose_fit import FitProblem, fd_jacobian, lsq, resid_task
-from hydrobiped.noise_model import white_noise_model
+from hydrobiped.ident.calibration import NUISANCES
+from hydrobiped.ident.dataset import Dataset
+from hydrobiped.ident.diagnose import _setup
+from hydrobiped.ident.fit import FitProblem, fd_jacobian, lsq, resid_task
+from hydrobiped.ident.noise_model import white_noise_model
 from hydrobiped.params import load_model
-from hydrobiped.synth import make_dataset
+from hydrobiped.ident.synth import make_dataset
 
 
 @pytest.fixture(scope="module")

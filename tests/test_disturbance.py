@@ -3,7 +3,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from hydrobiped.disturbance import Push, PushSchedule, parse_push
+from hydrobiped.robot.disturbance import Push, PushSchedule, parse_push
 
 FREE_BODY = """
 <mujoco><option timestep="0.001" gravity="0 0 0"/>

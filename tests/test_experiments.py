@@ -18,8 +18,8 @@ import math
 import numpy as np
 import pytest
 
-from hydrobiped import experiments as ex
-from hydrobiped.actuation import turning_points
+from hydrobiped.control import experiments as ex
+from hydrobiped.control.actuation import turning_points
 from hydrobiped.params import load_model
 
 MEASURED = {  # (baseline, proposed, improved) max error, deg

@@ -5,10 +5,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from hydrobiped import footsteps as fs
-from hydrobiped import gait as gt
-from hydrobiped import ik as ikm
-from hydrobiped import robot as rb
+from hydrobiped.robot import footsteps as fs
+from hydrobiped.robot import gait as gt
+from hydrobiped.robot import ik as ikm
+from hydrobiped.robot import model as rb
 
 
 @pytest.fixture(scope="module")

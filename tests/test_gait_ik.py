@@ -3,8 +3,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from hydrobiped import gait, ik
-from hydrobiped import robot as rb
+from hydrobiped.robot import gait
+from hydrobiped.robot import ik
+from hydrobiped.robot import model as rb
 
 
 @pytest.fixture(scope="module")

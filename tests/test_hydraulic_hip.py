@@ -1,4 +1,4 @@
-"""Hydraulic hip-pitch actuator for the walk (hydrobiped/hydraulic_hip.py) with
+"""Hydraulic hip-pitch actuator for the walk (hydrobiped/robot/hydraulic_hip.py) with
 the robot's controller gains (models/controller_robot.toml)."""
 import math
 from pathlib import Path
@@ -6,11 +6,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hydrobiped import walk
-from hydrobiped.controllers import Demand, load_controller_params, make_controller
+from hydrobiped.robot import walk
+from hydrobiped.control.controllers import Demand, load_controller_params, make_controller
 from hydrobiped.params import load_model
-from hydrobiped.sensors import Sensors
-from hydrobiped.hydraulic_hip import (HIP_OFFSET_RAD, HydraulicHips,
+from hydrobiped.hydraulics.sensors import Sensors
+from hydrobiped.robot.hydraulic_hip import (HIP_OFFSET_RAD, HydraulicHips,
                                       load_robot_controller_params, robot_controller_path,
                                       robot_hip_model_path)
 
@@ -119,7 +119,7 @@ def test_short_walk_meets_paper_hip_error(hyd_walk):
 
 
 def _actuation(hips, r):
-    from hydrobiped.cmd_walk import walk_actuation
+    from hydrobiped.cli.walk import walk_actuation
     return walk_actuation(r, hips, hips.model)
 
 
@@ -127,7 +127,7 @@ def test_short_walk_actuation_a_real_drive_can_do(hyd_walk):
     """What the hips asked of the drive over the scoring window (measured on
     the 4-step walk: pump reversals 1.6 / 1.0 per demand reversal, at the
     speed limit 0 %, largest slew 50,000 rpm/s: the drive's limit)."""
-    from hydrobiped.actuation import ACTUATION_KEYS
+    from hydrobiped.control.actuation import ACTUATION_KEYS
     hips, r = hyd_walk
     act = _actuation(hips, r)
     assert set(act) == {"left", "right"}
@@ -150,7 +150,7 @@ def test_short_walk_pfcv_switches_per_reversal(hyd_walk):
 def test_walk_json_has_actuation(tmp_path, monkeypatch, capsys):
     """`walk --json` keeps its keys and adds actuation.left / actuation.right."""
     import json
-    from hydrobiped.actuation import ACTUATION_KEYS
+    from hydrobiped.control.actuation import ACTUATION_KEYS
     from hydrobiped.cli import main
     monkeypatch.chdir(tmp_path)
     assert main(["walk", "--steps", "1", "--json", "--quiet", "--no-record"]) == 0
@@ -181,7 +181,7 @@ def test_standing_needs_leg_attitude_ankles(leg_att):
     (ankle_leg_att = 1, the hydraulic hips' default) the hips hold the
     standing pose to 0.39 / 0.43 deg."""
     import dataclasses
-    from hydrobiped import gait
+    from hydrobiped.robot import gait
     gains = dataclasses.replace(walk.balance_gains_for(HydraulicHips), ankle_leg_att=leg_att)
     r = walk.run_walk(steps=1, hip_actuator=_StopAt("proposed"), gains=gains,
                       params=gait.GaitParams(steps=1, start_time=3.0))
@@ -274,8 +274,8 @@ def test_attached_kernel_equals_python_path(ctl):
     """The hips' attach kernel (sensors + controller + circuit + torque + log
     in one compiled step) against the Python path (SensorModel.read,
     controller.step, Circuit.step, force x lever arm): bit-identical."""
-    from hydrobiped.circuit import MECH_PRESCRIBED, Circuit
-    from hydrobiped.sensors import SensorModel
+    from hydrobiped.hydraulics.circuit import MECH_PRESCRIBED, Circuit
+    from hydrobiped.hydraulics.sensors import SensorModel
     h = HydraulicHips(ctl, seed=1)
     a = _drive(h, 300)
     for j, side in enumerate(HydraulicHips.SIDES):
@@ -300,7 +300,7 @@ def test_hips_step_equals_per_hip_torque():
     """HydraulicHips.step (both hips, one kernel call from MjData) gives the
     same torques as two torque() calls on the same states."""
     import mujoco
-    from hydrobiped.robot import SCENE_PATH
+    from hydrobiped.robot.model import SCENE_PATH
     m = mujoco.MjModel.from_xml_path(str(SCENE_PATH))
     d = mujoco.MjData(m)
     a, b = HydraulicHips("proposed", seed=2), HydraulicHips("proposed", seed=2)

@@ -10,28 +10,31 @@ import pytest
 
 PKG = Path(__file__).resolve().parents[1] / "hydrobiped"
 
+# Layer of each package module, by its longest dotted prefix (docs/architecture.md).
 LAYERS = {
-    "base": {"errors", "runlog", "params", "laws", "linkage", "circuit", "bench", "sensors",
-             "poppet", "robot", "gait", "ik", "effects", "dataset", "plausible", "replay",
-             "synth", "disturbance", "footsteps", "terrain", "spline", "plancache"},
-    "control": {"controllers", "actuation", "hydraulic_hip", "experiments", "walk", "attach",
-                "walk_balance", "walk_refs", "robot_params",
-                "joint_spec", "joint_kernel", "mjcf_joints"},
-    "analysis": {"diagnose", "study", "calibration", "noise_model", "diagnose_fit",
-                 "diagnose_search", "diagnose_report"},
-    "presentation": {"recording", "review", "plots", "live", "recording_push"},
+    "base": {"errors", "runlog", "params", "hydraulics", "robot.model", "robot.gait",
+             "robot.ik", "robot.plancache", "robot.spline", "robot.terrain", "ident.dataset", "ident.effects", "ident.plausible",
+             "ident.replay", "ident.synth"},
+    "control": {"control", "joints", "robot"},
+    "analysis": {"ident", "study"},
+    "presentation": {"record"},
+    "cli": {"cli"},
 }
 ORDER = ["base", "control", "analysis", "presentation", "cli"]
+SUBPACKAGES = {"hydraulics", "control", "joints", "robot", "ident", "study", "record", "cli"}
 
 
 def layer_of(module: str) -> str:
-    """Layer of a package module (``cmd_*``, ``cli``, ``cliargs`` and anything
-    not listed above are the command line)."""
-    top = module.split(".")[0]
-    for name, mods in LAYERS.items():
-        if top in mods:
-            return name
-    return "cli"
+    """Layer of a package module: the entry of LAYERS with the longest dotted
+    prefix of its name.  A module that no entry covers is an error: a new
+    module must be placed in a layer when it is added."""
+    parts = module.split(".")
+    for n in range(len(parts), 0, -1):
+        prefix = ".".join(parts[:n])
+        for name, mods in LAYERS.items():
+            if prefix in mods:
+                return name
+    raise AssertionError(f"module {module!r} is in no layer of tests/test_layers.py")
 
 
 def _modules():
@@ -59,7 +62,11 @@ def _imports(name: str, path: Path):
                     # the package root (__version__) is readable from any layer
                     yield ".".join(base + [a.name]) if is_mod else ""
         elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith("hydrobiped."):
-            yield node.module.removeprefix("hydrobiped.")
+            mod = node.module.removeprefix("hydrobiped.")
+            for a in node.names:       # from hydrobiped.robot import model: the module
+                sub = PKG.joinpath(*mod.split("."), a.name)
+                is_mod = sub.with_suffix(".py").exists() or sub.is_dir()
+                yield f"{mod}.{a.name}" if is_mod else mod
 
 
 MODULES = list(_modules())
@@ -88,8 +95,23 @@ def test_only_the_command_line_parses_arguments_or_prints(name, path):
             raise AssertionError(f"{name} prints (line {node.lineno})")
 
 
-def test_layer_table_covers_every_module():
-    listed = set().union(*LAYERS.values())
-    tops = {m.split(".")[0] for m, _ in MODULES}
-    cli = {t for t in tops if t not in listed}
-    assert all(t == "cli" or t.startswith("cmd_") or t == "cliargs" for t in cli), cli
+def test_every_module_is_in_a_layer():
+    for name, _ in MODULES:
+        layer_of(name)          # raises for a module no entry covers
+
+
+def test_the_package_root_holds_only_the_shared_modules():
+    """New modules go into the subpackage of their layer, not the root."""
+    roots = {p.stem for p in PKG.glob("*.py")} - {"__init__"}
+    assert roots == {"errors", "runlog", "params"}, roots
+    dirs = {p.name for p in PKG.iterdir() if (p / "__init__.py").exists()}
+    assert dirs == SUBPACKAGES, dirs
+
+
+@pytest.mark.parametrize("name,path", [(m, p) for m, p in MODULES if m.startswith("hydraulics")])
+def test_the_plant_imports_only_the_plant(name, path):
+    """The circuit, laws and linkage never see control, robot or data code."""
+    for mod in _imports(name, path):
+        if mod:
+            assert mod.split(".")[0] in {"hydraulics", "errors", "params", "runlog"}, \
+                f"{name} imports {mod}"

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from hydrobiped.linkage import FourBar, LinkageError
+from hydrobiped.hydraulics.linkage import FourBar, LinkageError
 from hydrobiped.params import Model
 
 FB = FourBar(Model().linkage)
@@ -77,7 +77,7 @@ def test_virtual_work_equals_statics():
 
 # -- lever arm and slider-crank (hydrobiped.attach's alternatives) -----------------
 
-from hydrobiped.linkage import (LeverArm, SliderCrank, kinematics,  # noqa: E402
+from hydrobiped.hydraulics.linkage import (LeverArm, SliderCrank, kinematics,  # noqa: E402
                                 check_working_range)
 from hydrobiped.params import load_model  # noqa: E402
 

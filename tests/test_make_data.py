@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from hydrobiped.cli import main
-from hydrobiped.dataset import read_dataset
-from hydrobiped.effects import CATALOG, get_effect, parse_effect_spec
+from hydrobiped.ident.dataset import read_dataset
+from hydrobiped.ident.effects import CATALOG, get_effect, parse_effect_spec
 from hydrobiped.params import load_model
-from hydrobiped.synth import make_dataset, open_loop_inputs
+from hydrobiped.ident.synth import make_dataset, open_loop_inputs
 
 
 def run_cli(*argv):

@@ -1,4 +1,4 @@
-"""The plan cache (hydrobiped.plancache): a cached gait solution is the
+"""The plan cache (hydrobiped.robot.plancache): a cached gait solution is the
 solved one bit for bit, a change of any input is a different key, and the
 cache can be switched off or damaged without changing results."""
 import dataclasses
@@ -6,8 +6,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from hydrobiped import gait, ik, plancache
-from hydrobiped import robot as rb
+from hydrobiped.robot import gait
+from hydrobiped.robot import ik
+from hydrobiped.robot import plancache
+from hydrobiped.robot import model as rb
 
 
 @pytest.fixture

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from hydrobiped import cli
-from hydrobiped import recording as R
-from hydrobiped import review as RV
+from hydrobiped.record import recording as R
+from hydrobiped.record import review as RV
 from hydrobiped.runlog import JointLog, RunLog
 
 MJCF = """

@@ -7,9 +7,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from hydrobiped import recording as R
-from hydrobiped import robot as rb
-from hydrobiped.cmd_walk import walk_joint_series
+from hydrobiped.record import recording as R
+from hydrobiped.robot import model as rb
+from hydrobiped.cli.walk import walk_joint_series
 from hydrobiped.runlog import JointLog, RunLog
 
 HYD = ("left_hip_pitch", "right_hip_pitch")

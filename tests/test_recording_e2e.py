@@ -7,9 +7,9 @@ import json
 import pytest
 
 from hydrobiped.cli import main
-from hydrobiped.experiments import CASES, Case, run_case
-from hydrobiped.recording import record_run, summarize_log
-from hydrobiped.review import summarize_recording
+from hydrobiped.control.experiments import CASES, Case, run_case
+from hydrobiped.record.recording import record_run, summarize_log
+from hydrobiped.record.review import summarize_recording
 
 
 def test_bench_run_round_trip(tmp_path):

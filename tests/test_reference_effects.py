@@ -19,9 +19,9 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from hydrobiped.bench import simulate, static_state
-from hydrobiped.effects import apply_effect
-from hydrobiped.linkage import geometry_array, kinematics
+from hydrobiped.hydraulics.openloop import simulate, static_state
+from hydrobiped.ident.effects import apply_effect
+from hydrobiped.hydraulics.linkage import geometry_array, kinematics
 from hydrobiped.params import Model
 
 from reference_hybrid import (QUAD_NAMES, HybridReference, RefRun, deviation, reference_for,

@@ -17,9 +17,9 @@ import functools
 import numpy as np
 import pytest
 
-from hydrobiped.bench import simulate, static_state
-from hydrobiped.circuit import IMPLICIT_SUBSTEP, integrator_of, with_integrator
-from hydrobiped.effects import apply_effect
+from hydrobiped.hydraulics.openloop import simulate, static_state
+from hydrobiped.hydraulics.circuit import IMPLICIT_SUBSTEP, integrator_of, with_integrator
+from hydrobiped.ident.effects import apply_effect
 from hydrobiped.params import Model
 
 import test_reference_effects as eff

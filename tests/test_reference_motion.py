@@ -25,9 +25,9 @@ import math
 
 import numpy as np
 
-from hydrobiped.bench import poppet_switches
-from hydrobiped.circuit import MECH_PRESCRIBED, Circuit
-from hydrobiped.linkage import geometry_array, kinematics
+from hydrobiped.hydraulics.openloop import poppet_switches
+from hydrobiped.hydraulics.circuit import MECH_PRESCRIBED, Circuit
+from hydrobiped.hydraulics.linkage import geometry_array, kinematics
 from hydrobiped.params import Model
 
 from reference_hybrid import HybridReference, deviation, piecewise_linear, sampled_inputs

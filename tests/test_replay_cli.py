@@ -10,9 +10,9 @@ import sys
 import numpy as np
 import pytest
 
-from hydrobiped.bench import simulate, static_state
+from hydrobiped.hydraulics.openloop import simulate, static_state
 from hydrobiped.cli import main
-from hydrobiped.dataset import read_dataset, write_dataset
+from hydrobiped.ident.dataset import read_dataset, write_dataset
 from hydrobiped.params import Model
 
 
@@ -131,7 +131,7 @@ def test_bench_valves_closed_cli(tmp_path):
     # every bench run is recorded by default, and the recording reads back
     rec = tmp_path / "bench-valves-closed.rrd"
     assert rec.exists()
-    from hydrobiped.review import summarize_recording
+    from hydrobiped.record.review import summarize_recording
     s = summarize_recording(rec)
     assert s["joints"]["hip"]["peak_pressure_mpa"]["p_a"] == pytest.approx(d["p_a_max_mpa"],
                                                                           rel=1e-9)

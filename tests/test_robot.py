@@ -3,7 +3,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from hydrobiped import robot as rb
+from hydrobiped.robot import model as rb
 
 
 def _random_qpos(rng, r):
@@ -93,7 +93,7 @@ def _home(r):
 def _hold_home(r, seconds, disable_actuation=False):
     """Simulate from ``home``: servos at the keyframe ctrl, the hip pitch
     motors driven by the walk's stiff servo PD; returns (m, d)."""
-    from hydrobiped.walk import ServoHipActuator
+    from hydrobiped.robot.walk import ServoHipActuator
     m, d = _home(r)
     if disable_actuation:
         m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_ACTUATION
@@ -277,8 +277,8 @@ def test_hip_motor_range_covers_the_hydraulic_hip():
     """The hip pitch ctrlrange must not clip the cylinder: the largest torque
     the circuit can push is the pump relief pressure on the cap area at the
     four-bar's largest lever arm over its working range."""
-    from hydrobiped.hydraulic_hip import robot_hip_model_path
-    from hydrobiped.linkage import geometry_array, kinematics
+    from hydrobiped.robot.hydraulic_hip import robot_hip_model_path
+    from hydrobiped.hydraulics.linkage import geometry_array, kinematics
     from hydrobiped.params import load_model
     hm = load_model(robot_hip_model_path())
     g = geometry_array(hm.linkage)

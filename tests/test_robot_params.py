@@ -1,17 +1,18 @@
-"""models/robot.toml: typed, range-checked robot parameters (hydrobiped/robot_params.py)."""
+"""models/robot.toml: typed, range-checked robot parameters (hydrobiped/robot/parameters.py)."""
 import dataclasses
 import math
 
 import numpy as np
 import pytest
 
-from hydrobiped import ik, walk
-from hydrobiped import robot as rb
-from hydrobiped.gait import GaitParams
+from hydrobiped.robot import ik
+from hydrobiped.robot import walk
+from hydrobiped.robot import model as rb
+from hydrobiped.robot.gait import GaitParams
 from hydrobiped.params import ModelFileError
-from hydrobiped.robot_params import (FallLimits, ServoHip, load_robot_params,
+from hydrobiped.robot.parameters import (FallLimits, ServoHip, load_robot_params,
                                      robot_params_path)
-from hydrobiped.walk_balance import BalanceGains
+from hydrobiped.robot.balance import BalanceGains
 
 
 def test_shipped_file_equals_the_dataclass_defaults():

@@ -1,11 +1,11 @@
-"""hydrobiped.spline.CubicSpline is scipy's not-a-knot CubicSpline bit for bit
+"""hydrobiped.robot.spline.CubicSpline is scipy's not-a-knot CubicSpline bit for bit
 (scipy is the independent truth here: the walk's references must not change
 when the walk stops importing scipy.interpolate)."""
 import numpy as np
 import pytest
 from scipy.interpolate import CubicSpline as ScipySpline
 
-from hydrobiped.spline import CubicSpline
+from hydrobiped.robot.spline import CubicSpline
 
 
 def _points(x, rng):

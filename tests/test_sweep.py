@@ -8,7 +8,7 @@ import os
 import numpy as np
 import pytest
 
-from hydrobiped import experiments as ex
+from hydrobiped.control import experiments as ex
 from hydrobiped.cli import main
 from hydrobiped.params import load_model
 from hydrobiped.study import load_study
@@ -195,7 +195,7 @@ def test_bench_robustness_numbers_equal_the_serial_loop():
 
 
 def test_tune_v0k_numbers_equal_the_serial_loop():
-    from hydrobiped.controllers import load_controller_params
+    from hydrobiped.control.controllers import load_controller_params
     from hydrobiped.study import builtin
     got = builtin.tune_v0k(values=[56.8, 160.9])
     for c, v in zip(got["curve"], (56.8, 160.9)):

@@ -5,10 +5,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from hydrobiped import gait as gt
-from hydrobiped import ik as ikm
+from hydrobiped.robot import gait as gt
+from hydrobiped.robot import ik as ikm
 from hydrobiped.cli import main
-from hydrobiped.terrain import Terrain
+from hydrobiped.robot.terrain import Terrain
 
 CASES = [(3.0, 0.0), (-3.0, 0.0), (0.0, 0.02), (0.0, -0.02), (2.0, 0.03)]
 
@@ -87,11 +87,11 @@ def test_walk_terrain_bad_values(tmp_path, capsys, argv, msg):
 
 
 def _walk(hips, slope, step, steps=8):
-    from hydrobiped import walk as wk
+    from hydrobiped.robot import walk as wk
     if hips == "servo":
         h = wk.ServoHipActuator()
     else:
-        from hydrobiped.hydraulic_hip import HydraulicHips, load_robot_controller_params
+        from hydrobiped.robot.hydraulic_hip import HydraulicHips, load_robot_controller_params
         h = HydraulicHips(hips, controller_params=load_robot_controller_params(None),
                           n_steps=steps * 960 + 4000)
     return wk.run_walk(steps=steps, hip_actuator=h, terrain=Terrain.for_walk(slope, step, 0.25))

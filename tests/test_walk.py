@@ -5,7 +5,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from hydrobiped import walk
+from hydrobiped.robot import walk
 
 
 @dataclasses.dataclass
@@ -130,7 +130,7 @@ def test_pluggable_hip_actuator_is_called_and_run_is_pure():
 def test_balance_gains_follow_the_hip_actuator():
     """Servo hips keep the pelvis-attitude ankle PD; the hydraulic hips ask
     for the leg-attitude one (docs/control.md, "The robot's hips")."""
-    from hydrobiped.hydraulic_hip import HydraulicHips
+    from hydrobiped.robot.hydraulic_hip import HydraulicHips
     assert walk.balance_gains_for(walk.ServoHipActuator()) == walk.BalanceGains()
     assert walk.BalanceGains().ankle_leg_att == 0.0
     g = walk.balance_gains_for(HydraulicHips)

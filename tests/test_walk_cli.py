@@ -6,12 +6,12 @@ import json
 
 import pytest
 
-from hydrobiped import walk as wk
+from hydrobiped.robot import walk as wk
 from hydrobiped.cli import main
-from hydrobiped.cmd_walk import build_runlog, walk_summary
-from hydrobiped.hydraulic_hip import HydraulicHips
-from hydrobiped.recording import record_run, summarize_log
-from hydrobiped.review import summarize_recording
+from hydrobiped.cli.walk import build_runlog, walk_summary
+from hydrobiped.robot.hydraulic_hip import HydraulicHips
+from hydrobiped.record.recording import record_run, summarize_log
+from hydrobiped.record.review import summarize_recording
 
 KEYS = ("fell", "steps_completed", "distance_m", "sim_time_s", "wall_time_s",
         "realtime_factor", "hip_pitch_max_err_deg", "hip_pitch_rms_err_deg",

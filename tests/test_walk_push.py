@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from hydrobiped.cli import main
-from hydrobiped.recording_push import E_PUSH, PUSH_SCALE, push_columns
+from hydrobiped.record.push import E_PUSH, PUSH_SCALE, push_columns
 
 
 @pytest.mark.parametrize("argv,msg", [
@@ -64,9 +64,9 @@ def test_walk_with_pushes_json_and_recording(tmp_path, capsys):
 def test_proposed_walk_survives_issue_15_pushes(push):
     """Issue 15, item 2, on an 8-step walk (push during step 3): measured no
     fall and 8 / 8 touchdowns for each (scripts/robustness_pushes.py)."""
-    from hydrobiped import walk as wk
-    from hydrobiped.disturbance import parse_push
-    from hydrobiped.hydraulic_hip import HydraulicHips, load_robot_controller_params
+    from hydrobiped.robot import walk as wk
+    from hydrobiped.robot.disturbance import parse_push
+    from hydrobiped.robot.hydraulic_hip import HydraulicHips, load_robot_controller_params
     hips = HydraulicHips("proposed", controller_params=load_robot_controller_params(None),
                          n_steps=8 * 960 + 4000)
     r = wk.run_walk(steps=8, hip_actuator=hips, pushes=[parse_push(push)])

@@ -10,6 +10,6 @@ walk and the diagnosis, run in this process or on Ray (``hydrobiped sweep``).
 - :mod:`.report`: summary table, JSON, plots; :mod:`.tune`: Ray Tune gain search.
 """
 
-from .spec import Study, load_study, study_from_dict, studies_dir
+from hydrobiped.study.spec import Study, load_study, study_from_dict, studies_dir
 
 __all__ = ["Study", "load_study", "study_from_dict", "studies_dir"]

@@ -8,8 +8,8 @@ import dataclasses
 
 import numpy as np
 
-from .engine import run_study
-from .spec import load_study, studies_dir
+from hydrobiped.study.engine import run_study
+from hydrobiped.study.spec import load_study, studies_dir
 
 __all__ = ["robustness", "tune_v0k"]
 

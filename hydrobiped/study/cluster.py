@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import os
 
-from ..errors import UserError
+from hydrobiped.errors import UserError
 
 __all__ = ["connect", "disconnect"]
 

@@ -20,10 +20,10 @@ import time
 import traceback
 from dataclasses import dataclass, field
 
-from .samples import Sample, expand, prepare
-from .spec import Study
-from .store import RowStore
-from .version import code_version
+from hydrobiped.study.samples import Sample, expand, prepare
+from hydrobiped.study.spec import Study
+from hydrobiped.study.store import RowStore
+from hydrobiped.study.version import code_version
 
 __all__ = ["run_study", "StudyRun", "run_one", "make_row"]
 
@@ -62,7 +62,7 @@ def make_row(study: Study, s: Sample, metrics: dict | None, error: str | None,
 
 def run_one(study: Study, s: Sample, node: str = "local") -> dict:
     """One sample as a row; an exception becomes a failed row."""
-    from .runners import run_sample
+    from hydrobiped.study.runners import run_sample
     t0, c0 = time.perf_counter(), time.process_time()
     try:
         metrics, err = run_sample(study, s), None
@@ -111,7 +111,7 @@ def _serial(run: StudyRun, todo: list, store, bar, on_row) -> None:
 
 
 def _on_ray(run: StudyRun, todo: list, store, bar, on_row, workers, address) -> None:
-    from .cluster import connect, disconnect
+    from hydrobiped.study.cluster import connect, disconnect
     local = connect(workers, address)
     import ray
     try:

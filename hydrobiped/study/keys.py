@@ -3,7 +3,7 @@
 A study names a parameter the way the files do: ``pfcv.mass_kg`` (a model
 file: ``models/reference_bench.toml``, ``models/robot_hip.toml``),
 ``feedback.kp_per_s`` (a controller file: ``models/controller*.toml``) or
-``gait.step_length`` (a field of the walk's :class:`~hydrobiped.gait.GaitParams`,
+``gait.step_length`` (a field of the walk's :class:`~hydrobiped.robot.gait.GaitParams`,
 SI units: m, s, rad).  Values are given in the file's unit and converted to
 SI by the loaders' own code (:func:`hydrobiped.params.section_from`, with the
 unit table of the file the key belongs to), so range checks and unit factors
@@ -18,7 +18,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-from ..errors import UserError
+from hydrobiped.errors import UserError
 
 __all__ = ["Target", "resolve", "apply"]
 
@@ -34,18 +34,18 @@ class Target:
 
 
 def _field_key(f: dataclasses.Field) -> str:
-    from ..params import field_key
+    from hydrobiped.params import field_key
     return field_key(f) if "unit" in f.metadata else f.name
 
 
 def _sections(kind: str) -> dict:
     if kind == "model":
-        from ..params import SECTIONS
+        from hydrobiped.params import SECTIONS
         return SECTIONS
     if kind == "controller":
-        from ..controllers import CONTROLLER_SECTIONS
+        from hydrobiped.control.controllers import CONTROLLER_SECTIONS
         return CONTROLLER_SECTIONS
-    from ..gait import GaitParams
+    from hydrobiped.robot.gait import GaitParams
     return {"gait": GaitParams}
 
 
@@ -95,7 +95,7 @@ def _set_field(obj, target: Target, value: float, relative: bool, where: str):
     if "unit" not in f.metadata:       # a plain (SI) field: no unit table
         cur = getattr(obj, target.attr)
         return dataclasses.replace(obj, **{target.attr: type(cur)(value)})
-    from ..params import section_from
+    from hydrobiped.params import section_from
     return section_from(f"{where}: [{target.section}]", type(obj), {_field_key(f): value}, obj)
 
 

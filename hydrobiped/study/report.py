@@ -103,7 +103,7 @@ def plot_study(study, rows: list[dict], out_dir) -> list[str]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from pathlib import Path
-    from ..errors import atomic_path
+    from hydrobiped.errors import atomic_path
     out = Path(out_dir) / "plots"
     out.mkdir(parents=True, exist_ok=True)
     m = study.metrics[0]

@@ -6,15 +6,15 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from .keys import apply
-from .samples import Sample, changes_of
-from .spec import Study
+from hydrobiped.study.keys import apply
+from hydrobiped.study.samples import Sample, changes_of
+from hydrobiped.study.spec import Study
 
 __all__ = ["run_sample"]
 
 
 def _bench(study: Study, s: Sample, ch) -> dict:
-    from ..experiments import CASES, run_case
+    from hydrobiped.control.experiments import CASES, run_case
     where = f"sample {s.index}"
     plant = apply(study.base_model, "model", ch, where)
     params = apply(study.base_params, "controller", ch, where)
@@ -30,8 +30,8 @@ def _bench(study: Study, s: Sample, ch) -> dict:
 
 
 def _walk(study: Study, s: Sample, ch) -> dict:
-    from .. import walk as wk
-    from ..gait import GaitParams
+    from hydrobiped.robot import walk as wk
+    from hydrobiped.robot.gait import GaitParams
     where = f"sample {s.index}"
     model = apply(study.base_model, "model", ch, where)
     params = apply(study.base_params, "controller", ch, where)
@@ -40,7 +40,7 @@ def _walk(study: Study, s: Sample, ch) -> dict:
     if ctrl == "servo":
         hips = wk.ServoHipActuator()
     else:
-        from ..hydraulic_hip import HydraulicHips
+        from hydrobiped.robot.hydraulic_hip import HydraulicHips
         hips = HydraulicHips(ctrl, model=model, seed=s.inputs["seed"], controller_params=params,
                              n_steps=int(gait.steps * gait.step_time * 1000) + 4000)
     res = wk.run_walk(steps=gait.steps, step_length=gait.step_length,
@@ -59,8 +59,8 @@ def _walk(study: Study, s: Sample, ch) -> dict:
 
 def _diagnose(study: Study, s: Sample, ch) -> dict:
     import json
-    from ..dataset import read_dataset
-    from ..diagnose import diagnose
+    from hydrobiped.ident.dataset import read_dataset
+    from hydrobiped.ident.diagnose import diagnose
     model = apply(study.base_model, "model", ch, f"sample {s.index}")
     d = diagnose(read_dataset(s.inputs["file"]), model,
                  effects=list(study.effects) if study.effects else None)

@@ -19,9 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import UserError
-from .keys import apply
-from .spec import Study
+from hydrobiped.errors import UserError
+from hydrobiped.study.keys import apply
+from hydrobiped.study.spec import Study
 
 __all__ = ["Sample", "prepare", "expand", "check_values", "draw_values", "base_id"]
 
@@ -34,12 +34,12 @@ class Sample:
 
 
 def _base_files(study: Study):
-    from ..params import load_model
+    from hydrobiped.params import load_model
     if study.what == "walk":
-        from ..hydraulic_hip import load_robot_controller_params, robot_hip_model_path
+        from hydrobiped.robot.hydraulic_hip import load_robot_controller_params, robot_hip_model_path
         model = load_model(study.model_file or robot_hip_model_path())
         return model, load_robot_controller_params(study.controller_file)
-    from ..controllers import load_controller_params
+    from hydrobiped.control.controllers import load_controller_params
     return load_model(study.model_file), load_controller_params(study.controller_file)
 
 

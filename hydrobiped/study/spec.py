@@ -32,8 +32,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import UserError
-from .keys import Target, resolve
+from hydrobiped.errors import UserError
+from hydrobiped.study.keys import Target, resolve
 
 __all__ = ["Study", "Axis", "Draw", "TuneSpec", "load_study", "study_from_dict",
            "DISTRIBUTIONS", "METRICS", "studies_dir"]
@@ -112,7 +112,7 @@ def studies_dir() -> Path:
 
 
 def load_study(path) -> Study:
-    from ..params import read_toml
+    from hydrobiped.params import read_toml
     p = Path(path)
     return study_from_dict(read_toml(p, "study file", UserError)[0], str(p))
 
@@ -221,7 +221,7 @@ def _run_section(where: str, run: dict, base: Path) -> dict:
         raise UserError(f"{where}.what: expected one of {', '.join(METRICS)}, got {what!r}")
     kw = {"what": what}
     if what == "bench":
-        from ..experiments import CASES
+        from hydrobiped.control.experiments import CASES
         kw["cases"] = _names(f"{where}.case", run.get("case", "sine-0.25"), tuple(CASES))
     if what in _CONTROLLERS:
         kw["controllers"] = _names(f"{where}.controller", run.get("controller", "proposed"),
@@ -243,7 +243,7 @@ def _run_section(where: str, run: dict, base: Path) -> dict:
     if what == "diagnose":
         kw["files"] = _files(f"{where}.files", run.get("files"), base)
         if "effects" in run:
-            from ..effects import EFFECT_NAMES
+            from hydrobiped.ident.effects import EFFECT_NAMES
             kw["effects"] = _names(f"{where}.effects", run["effects"], tuple(EFFECT_NAMES))
     return kw
 
@@ -334,6 +334,6 @@ def study_from_dict(data: dict, where: str = "<study>") -> Study:
     if not isinstance(name, str) or not name:
         raise UserError(f"{where}: name: expected a string")
     study = Study(name=name, path=where, **kw)
-    from .samples import check_values
+    from hydrobiped.study.samples import check_values
     check_values(study)
     return study

@@ -23,11 +23,11 @@ import json
 import time
 from pathlib import Path
 
-from .engine import run_one
-from .samples import expand, prepare
-from .spec import Study
-from .store import RowStore
-from .version import code_version
+from hydrobiped.study.engine import run_one
+from hydrobiped.study.samples import expand, prepare
+from hydrobiped.study.spec import Study
+from hydrobiped.study.store import RowStore
+from hydrobiped.study.version import code_version
 
 __all__ = ["run_tune", "criterion", "trial_study", "shipped_values"]
 
@@ -69,10 +69,10 @@ def criterion(study: Study, rows: list) -> float:
 def candidate_damping(st: Study, controller: str) -> float:
     """The least step-response damping ratio of a candidate (one-controller
     trial study), on its plant and with a 10 ms motor lag
-    (:func:`hydrobiped.experiments.step_damping`)."""
-    from ..experiments import step_damping
-    from .keys import apply
-    from .samples import changes_of
+    (:func:`hydrobiped.control.experiments.step_damping`)."""
+    from hydrobiped.control.experiments import step_damping
+    from hydrobiped.study.keys import apply
+    from hydrobiped.study.samples import changes_of
     st = prepare(st)
     s = expand(st)[0]
     ch = changes_of(st, s)
@@ -140,7 +140,7 @@ def _shipped_rows(study: Study, ctrl: str, shipped: dict, store: RowStore, versi
 
 def run_tune(study: Study, out, workers=None, address=None) -> dict:
     """Tune every controller of the study; returns best and shipped per controller."""
-    from .cluster import connect, disconnect
+    from hydrobiped.study.cluster import connect, disconnect
     study = prepare(study)
     out = Path(out)
     store = RowStore(out)

@@ -13,7 +13,7 @@ __all__ = ["code_version"]
 
 @functools.lru_cache(maxsize=1)
 def code_version() -> str:
-    from .. import __version__
+    from hydrobiped import __version__
     pkg = Path(__file__).resolve().parents[1]
     files = sorted(pkg.rglob("*.py")) + sorted((pkg / "models").glob("*"))
     h = hashlib.sha256()

@@ -1,0 +1,2 @@
+"""Presentation: Rerun recordings, their review, plots and the live viewer
+(docs/recording.md)."""

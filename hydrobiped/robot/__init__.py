@@ -1,0 +1,2 @@
+"""The biped: MJCF model, gait plan, inverse kinematics, hydraulic hips and the
+walk (docs/robot.md)."""
