@@ -26,6 +26,7 @@ __all__ = [
     "ModelFileError",
     "Model",
     "load_model",
+    "base_path",
     "default_model_path",
     "models_dir",
     "dump_model",
@@ -411,6 +412,21 @@ def read_toml(p: Path, what: str, error=None) -> tuple[dict, str]:
         raise error(f"{p}: not valid TOML ({exc})") from None
 
 
+def base_path(where: str, p: Path, data: dict) -> Path | None:
+    """The file named by a parameter file's ``base = "..."`` key (next to
+    ``p``, else a bundled model file of that name); None without one."""
+    if "base" not in data:
+        return None
+    if not isinstance(data["base"], str):
+        raise ModelFileError(f"{where}: base: expected a file name")
+    bpath = (p.parent / data["base"]).resolve()
+    if not bpath.exists() and (models_dir() / data["base"]).exists():
+        bpath = models_dir() / data["base"]      # a bundled file, from anywhere
+    if bpath == p.resolve():
+        raise ModelFileError(f"{where}: base: a file cannot be its own base")
+    return bpath
+
+
 def load_model(path: str | Path | None = None) -> Model:
     """Load a model file (default: ``models/reference_bench.toml``).
 
@@ -421,16 +437,8 @@ def load_model(path: str | Path | None = None) -> Model:
     p = Path(path) if path is not None else default_model_path()
     where = str(p)
     data, text = read_toml(p, "model file")
-    base = None
-    if "base" in data:
-        if not isinstance(data["base"], str):
-            raise ModelFileError(f"{where}: base: expected a file name")
-        bpath = (p.parent / data["base"]).resolve()
-        if not bpath.exists() and (models_dir() / data["base"]).exists():
-            bpath = models_dir() / data["base"]      # a bundled file, from anywhere
-        if bpath == p.resolve():
-            raise ModelFileError(f"{where}: base: a file cannot be its own base")
-        base = load_model(bpath)
+    bpath = base_path(where, p, data)
+    base = load_model(bpath) if bpath is not None else None
     model = model_from_dict(data, where, base)
     return dataclasses.replace(model, source=text)
 

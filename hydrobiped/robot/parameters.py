@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from hydrobiped.robot.gait import GaitParams
-from hydrobiped.params import ModelFileError, models_dir, q, read_toml, section_from
+from hydrobiped.params import ModelFileError, base_path, models_dir, q, read_toml, section_from
 from hydrobiped.robot.balance import BalanceGains
 
 __all__ = ["RobotParams", "ServoHip", "FallLimits", "load_robot_params", "robot_params_path"]
@@ -144,16 +144,8 @@ _SCHEMAS = {"gait": _GaitFile, "balance": _BalanceFile, "servo_hip": None, "fall
 
 
 def _base(where: str, p: Path, data: dict) -> RobotParams:
-    if "base" not in data:
-        return RobotParams()
-    if not isinstance(data["base"], str):
-        raise ModelFileError(f"{where}: base: expected a file name")
-    bpath = (p.parent / data["base"]).resolve()
-    if not bpath.exists() and (models_dir() / data["base"]).exists():
-        bpath = models_dir() / data["base"]      # a bundled file, from anywhere
-    if bpath == p.resolve():
-        raise ModelFileError(f"{where}: base: a file cannot be its own base")
-    return load_robot_params(bpath)
+    bpath = base_path(where, p, data)
+    return load_robot_params(bpath) if bpath is not None else RobotParams()
 
 
 def load_robot_params(path: str | Path | None = None) -> RobotParams:
