@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from hydrobiped.hydraulics.openloop import poppet_switches, simulate, static_state, valves_closed_inputs
-from hydrobiped.hydraulics.circuit import (ACC_NAMES, K_PCD, MECH_PRESCRIBED, Circuit, Z_PA, Z_PB,
+from hydrobiped.hydraulics.circuit import (ACC_NAMES, K_POPPET_CD, MECH_PRESCRIBED, Circuit, Z_PA, Z_PB,
                                 Z_PC, Z_Y, cylinder_force, pfcv_area)
 from hydrobiped.params import Model
 
@@ -144,7 +144,7 @@ def test_pfcv_port_area_law(drilling_mm):
     P = Circuit(m).P
     for lift_mm in (0.0, 0.03, 0.15, 0.4, 0.8, 1.5, 2.0):
         lift = lift_mm * 1e-3
-        got = P[K_PCD] * pfcv_area(P, lift)
+        got = P[K_POPPET_CD] * pfcv_area(P, lift)
         assert got == pytest.approx(ref.pfcv_cda(lift), rel=1e-12, abs=0.0), lift_mm
     annulus = math.pi / 4 * (m.pfcv.seat_diameter ** 2 - m.pfcv.rod_diameter ** 2)
     at_full = ref.pfcv_cda(2e-3) / m.pfcv.cd
@@ -299,8 +299,8 @@ def test_implicit_jacobian_against_finite_differences(effects):
 def _poppet_fine(P, y, yd, f0, f1, h, nsub=200000):
     """The explicit kernel's own semi-implicit poppet step at h / nsub (its
     error halves with the step) under the linearly varying force."""
-    from hydrobiped.hydraulics.circuit import K_AP, _poppet
-    ap = P[K_AP]
+    from hydrobiped.hydraulics.circuit import K_POPPET_BALL_AREA, _poppet
+    ap = P[K_POPPET_BALL_AREA]
     for i in range(nsub):
         f = f0 + (f1 - f0) * (i + 0.5) / nsub
         y, yd = _poppet(P, y, yd, 0.0, f / ap, h / nsub)
@@ -341,3 +341,16 @@ def test_implicit_takes_one_substep_per_control_step():
     total = sum(advance(z, u[k - 1], u[k], c.P, c.g, 1e-3, c.max_h, 0, accs)
                 for k in range(1, t.size))
     assert t.size - 1 <= total < 1.02 * (t.size - 1), total
+
+
+def test_pack_fills_every_named_slot():
+    """One name per slot of the packed parameter array, every slot filled
+    (pack starts from nan), and each K_ constant indexes its own name."""
+    from hydrobiped.hydraulics import circuit as C
+    from hydrobiped.params import load_model
+    assert len(C.PARAM_NAMES) == C.NPARAM
+    P = C.pack(load_model())
+    missing = [C.PARAM_NAMES[i] for i in np.flatnonzero(~np.isfinite(P))]
+    assert not missing, missing
+    for i, name in enumerate(C.PARAM_NAMES):
+        assert getattr(C, "K_" + name.upper()) == i

@@ -61,8 +61,8 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from hydrobiped.hydraulics.circuit import (pack, pfcv_area, K_AC, K_AR, K_CDAV, K_DISP, K_NLIM, K_RHO, K_LX,
-                      K_BULK, K_VC0, K_VR0, K_STROKE, K_PCD, K_DPCR)
+from hydrobiped.hydraulics.circuit import (pack, pfcv_area, K_CAP_AREA, K_ROD_AREA, K_VALVE_CD_AREA, K_PUMP_DISPLACEMENT, K_PUMP_SPEED_LIMIT, K_OIL_DENSITY, K_POPPET_STROKE,
+                      K_BULK_MODULUS, K_VOLUME_CAP0, K_VOLUME_ROD0, K_CYLINDER_STROKE, K_POPPET_CD, K_VALVE_DP_CRITICAL)
 from hydrobiped.hydraulics.laws import orifice_flow
 from hydrobiped.hydraulics.linkage import geometry_array, kinematics
 from hydrobiped.params import (UNIT, Model, ModelFileError, field_key, models_dir, q, read_toml,
@@ -623,12 +623,12 @@ def controller_arrays(kind: int, model: Model, params: ControllerParams):
     ld = model.load
     CP = np.full(NCP, np.nan)
     CP[C_KIND] = kind
-    CP[C_AC], CP[C_AR] = P[K_AC], P[K_AR]
-    CP[C_DISP_RPM] = P[K_DISP] / 60.0          # m^3/s per rpm
-    CP[C_NLIM], CP[C_RHO], CP[C_CDAV], CP[C_LX] = P[K_NLIM], P[K_RHO], P[K_CDAV], P[K_LX]
-    CP[C_KAR2] = P[K_BULK] * P[K_AR] ** 2
-    CP[C_KAC2] = P[K_BULK] * P[K_AC] ** 2
-    CP[C_VC0], CP[C_VR0], CP[C_STROKE] = P[K_VC0], P[K_VR0], P[K_STROKE]
+    CP[C_AC], CP[C_AR] = P[K_CAP_AREA], P[K_ROD_AREA]
+    CP[C_DISP_RPM] = P[K_PUMP_DISPLACEMENT] / 60.0          # m^3/s per rpm
+    CP[C_NLIM], CP[C_RHO], CP[C_CDAV], CP[C_LX] = P[K_PUMP_SPEED_LIMIT], P[K_OIL_DENSITY], P[K_VALVE_CD_AREA], P[K_POPPET_STROKE]
+    CP[C_KAR2] = P[K_BULK_MODULUS] * P[K_ROD_AREA] ** 2
+    CP[C_KAC2] = P[K_BULK_MODULUS] * P[K_CAP_AREA] ** 2
+    CP[C_VC0], CP[C_VR0], CP[C_STROKE] = P[K_VOLUME_CAP0], P[K_VOLUME_ROD0], P[K_CYLINDER_STROKE]
     CP[C_INERTIA] = ld.inertia + ld.mass * ld.arm ** 2
     CP[C_MGL] = ld.mass * ld.gravity * ld.arm
     CP[C_BJ] = ld.damping
@@ -646,8 +646,8 @@ def controller_arrays(kind: int, model: Model, params: ControllerParams):
     CP[C_SIDE_DEMAND] = 1.0 if pm.side_from_demand > 0.5 else 0.0
     CP[C_REST_SIDE] = float(np.sign(pm.rest_side))
     # what the fully open PFCV port passes to tank at the switching pressure
-    CP[C_Q_SWITCH] = orifice_flow(P[K_PCD] * pfcv_area(P, P[K_LX]), pm.switch_dp, P[K_RHO],
-                                  P[K_DPCR])
+    CP[C_Q_SWITCH] = orifice_flow(P[K_POPPET_CD] * pfcv_area(P, P[K_POPPET_STROKE]), pm.switch_dp, P[K_OIL_DENSITY],
+                                  P[K_VALVE_DP_CRITICAL])
     CP[C_SLEW] = params.drive.max_slew
     CP[C_LEAK_GAIN] = im.leak_gain
     CP[C_LEAK_MEAS] = 1.0 if im.leak_at_measured > 0.5 else 0.0
@@ -660,10 +660,10 @@ def controller_arrays(kind: int, model: Model, params: ControllerParams):
 
 def _pack_valves(CP, P, vl: ValveLaw) -> None:
     CP[C_U_IN] = vl.meter_in_opening
-    CP[C_IN_SCALE] = (1.0 / (P[K_CDAV] * math.sqrt(2.0 / P[K_RHO] * vl.meter_in_dp))
+    CP[C_IN_SCALE] = (1.0 / (P[K_VALVE_CD_AREA] * math.sqrt(2.0 / P[K_OIL_DENSITY] * vl.meter_in_dp))
                       if vl.meter_in_dp > 0.0 else 0.0)
     CP[C_U_MIN] = min(vl.meter_out_min_opening, vl.meter_in_opening)
-    CP[C_OUT_SCALE] = 1.0 / (P[K_CDAV] * math.sqrt(2.0 / P[K_RHO] * max(vl.meter_out_dp, 1.0)))
+    CP[C_OUT_SCALE] = 1.0 / (P[K_VALVE_CD_AREA] * math.sqrt(2.0 / P[K_OIL_DENSITY] * max(vl.meter_out_dp, 1.0)))
     CP[C_VBAND] = vl.direction_band
 
 

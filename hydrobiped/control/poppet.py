@@ -24,7 +24,7 @@ import math
 import numpy as np
 from numba import njit
 
-from hydrobiped.hydraulics.circuit import K_LX, K_PCD, K_DPCR, K_RHO, _poppet, pack, pfcv_area
+from hydrobiped.hydraulics.circuit import K_POPPET_STROKE, K_POPPET_CD, K_VALVE_DP_CRITICAL, K_OIL_DENSITY, _poppet, pack, pfcv_area
 from hydrobiped.hydraulics.laws import orifice_flow
 from hydrobiped.params import Model
 
@@ -46,9 +46,9 @@ def predict(P, y, yd, pa, pb, dt, h):
 @njit(cache=True)
 def port_flows(P, y, pa, pb):
     """Predicted PFCV flows (m^3/s) node A -> tank and node B -> tank."""
-    rho, dpcr, cd = P[K_RHO], P[K_DPCR], P[K_PCD]
+    rho, dpcr, cd = P[K_OIL_DENSITY], P[K_VALVE_DP_CRITICAL], P[K_POPPET_CD]
     qa = orifice_flow(cd * pfcv_area(P, y), pa, rho, dpcr)
-    qb = orifice_flow(cd * pfcv_area(P, P[K_LX] - y), pb, rho, dpcr)
+    qb = orifice_flow(cd * pfcv_area(P, P[K_POPPET_STROKE] - y), pb, rho, dpcr)
     return qa, qb
 
 

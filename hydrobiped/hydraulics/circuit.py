@@ -64,7 +64,7 @@ from hydrobiped.params import Model
 __all__ = [
     "Z_PA", "Z_PB", "Z_PC", "Z_PR", "Z_Y", "Z_YD", "Z_N", "Z_TH", "Z_OM", "NZ",
     "MECH_BENCH", "MECH_PRESCRIBED", "pack", "advance", "cylinder_force",
-    "Circuit", "Flows", "ACC_NAMES", "NACC", "NFLOW", "INTEGRATORS", "IMPLICIT_SUBSTEP",
+    "Circuit", "Flows", "PARAM_NAMES", "ACC_NAMES", "NACC", "NFLOW", "INTEGRATORS", "IMPLICIT_SUBSTEP",
     "integrator_of", "with_integrator",
 ]
 
@@ -73,11 +73,60 @@ NZ = 9
 MECH_BENCH = 0
 MECH_PRESCRIBED = 1
 
-# packed parameter indices
-(K_DISP, K_NLIM, K_RV_SET, K_RV_G, K_VRV_SET, K_VRV_G, K_AC, K_AR, K_STROKE,
- K_ES_K, K_ES_D, K_VA, K_VB, K_VC0, K_VR0, K_BULK, K_RHO, K_PFLOOR, K_CDAV,
- K_DPCR, K_AP, K_D2, K_ANN, K_AT, K_LX, K_PM, K_PB, K_FS0, K_PCD, K_LM, K_LL,
- K_LI, K_LD, K_G, K_CIL, K_CPL, K_AIR, K_FC, K_BC, K_TAUM, K_HIMP, NPARAM) = range(42)
+# The packed parameter array P of the kernels: one slot per name (SI units,
+# docs/architecture.md); pack() fills every slot (tests/test_circuit.py).
+PARAM_NAMES = tuple(n.lower() for n in (
+    "PUMP_DISPLACEMENT",
+    "PUMP_SPEED_LIMIT",
+    "RELIEF_SET",
+    "RELIEF_OVERRIDE",
+    "VARIABLE_RELIEF_SET",
+    "VARIABLE_RELIEF_OVERRIDE",
+    "CAP_AREA",
+    "ROD_AREA",
+    "CYLINDER_STROKE",
+    "END_STOP_STIFFNESS",
+    "END_STOP_DAMPING",
+    "VOLUME_A",
+    "VOLUME_B",
+    "VOLUME_CAP0",
+    "VOLUME_ROD0",
+    "BULK_MODULUS",
+    "OIL_DENSITY",
+    "PRESSURE_FLOOR",
+    "VALVE_CD_AREA",
+    "VALVE_DP_CRITICAL",
+    "POPPET_BALL_AREA",
+    "POPPET_SEAT_DIAMETER",
+    "POPPET_SEAT_ANNULUS",
+    "POPPET_TANK_AREA",
+    "POPPET_STROKE",
+    "POPPET_MASS",
+    "POPPET_DAMPING",
+    "POPPET_FRICTION",
+    "POPPET_CD",
+    "LOAD_MASS",
+    "LOAD_ARM",
+    "LOAD_INERTIA",
+    "LOAD_DAMPING",
+    "GRAVITY",
+    "INTERNAL_LEAKAGE",
+    "PUMP_LEAKAGE",
+    "ENTRAINED_AIR",
+    "FRICTION_COULOMB",
+    "FRICTION_VISCOUS",
+    "MOTOR_LAG",
+    "IMPLICIT_SUBSTEP",
+))
+(K_PUMP_DISPLACEMENT, K_PUMP_SPEED_LIMIT, K_RELIEF_SET, K_RELIEF_OVERRIDE,
+ K_VARIABLE_RELIEF_SET, K_VARIABLE_RELIEF_OVERRIDE, K_CAP_AREA, K_ROD_AREA,
+ K_CYLINDER_STROKE, K_END_STOP_STIFFNESS, K_END_STOP_DAMPING, K_VOLUME_A, K_VOLUME_B,
+ K_VOLUME_CAP0, K_VOLUME_ROD0, K_BULK_MODULUS, K_OIL_DENSITY, K_PRESSURE_FLOOR,
+ K_VALVE_CD_AREA, K_VALVE_DP_CRITICAL, K_POPPET_BALL_AREA, K_POPPET_SEAT_DIAMETER,
+ K_POPPET_SEAT_ANNULUS, K_POPPET_TANK_AREA, K_POPPET_STROKE, K_POPPET_MASS,
+ K_POPPET_DAMPING, K_POPPET_FRICTION, K_POPPET_CD, K_LOAD_MASS, K_LOAD_ARM, K_LOAD_INERTIA,
+ K_LOAD_DAMPING, K_GRAVITY, K_INTERNAL_LEAKAGE, K_PUMP_LEAKAGE, K_ENTRAINED_AIR,
+ K_FRICTION_COULOMB, K_FRICTION_VISCOUS, K_MOTOR_LAG, K_IMPLICIT_SUBSTEP, NPARAM) = range(len(PARAM_NAMES) + 1)
 
 ACC_NAMES = (
     "pump",          # pump displacement flow B -> A
@@ -110,48 +159,48 @@ IMPLICIT_SUBSTEP = 1e-3       # s, the implicit scheme's sub-step when none is s
 def pack(model: Model) -> np.ndarray:
     """Pack a :class:`Model` into the flat SI parameter array of the kernels."""
     m = model
-    P = np.zeros(NPARAM)
-    P[K_DISP] = m.pump.displacement
-    P[K_NLIM] = m.pump.speed_limit
-    P[K_RV_SET] = m.pump_relief.set_pressure
-    P[K_RV_G] = m.pump_relief.override
-    P[K_VRV_SET] = m.variable_relief.set_pressure
-    P[K_VRV_G] = m.variable_relief.override
-    P[K_AC] = m.cylinder.cap_area
-    P[K_AR] = m.cylinder.rod_area
-    P[K_STROKE] = m.cylinder.stroke
-    P[K_ES_K] = m.cylinder.end_stop_stiffness
-    P[K_ES_D] = m.cylinder.end_stop_damping
-    P[K_VA] = m.volumes.node_a
-    P[K_VB] = m.volumes.node_b
-    P[K_VC0] = m.volumes.cap_hose + m.volumes.cap_dead
-    P[K_VR0] = m.volumes.rod_hose + m.volumes.rod_dead
-    P[K_BULK] = m.oil.bulk_modulus
-    P[K_RHO] = m.oil.density
-    P[K_PFLOOR] = m.oil.pressure_floor
-    P[K_CDAV] = m.valves.cd_area_max
-    P[K_DPCR] = m.valves.dp_critical
-    P[K_AP] = m.pfcv.ball_area
-    P[K_D2] = m.pfcv.seat_diameter
-    P[K_ANN] = m.pfcv.seat_annulus_area
-    P[K_AT] = m.pfcv.tank_passage_area
-    P[K_LX] = m.pfcv.stroke
-    P[K_PM] = m.pfcv.mass
-    P[K_PB] = m.pfcv.viscous
-    P[K_FS0] = m.pfcv.friction
-    P[K_PCD] = m.pfcv.cd
-    P[K_LM] = m.load.mass
-    P[K_LL] = m.load.arm
-    P[K_LI] = m.load.inertia
-    P[K_LD] = m.load.damping
-    P[K_G] = m.load.gravity
-    P[K_CIL] = m.effects.internal_leakage
-    P[K_CPL] = m.effects.pump_leakage
-    P[K_AIR] = m.effects.entrained_air
-    P[K_FC] = m.effects.cylinder_friction_coulomb
-    P[K_BC] = m.effects.cylinder_friction_viscous
-    P[K_TAUM] = m.effects.motor_lag
-    P[K_HIMP] = m.integration.implicit_substep
+    P = np.full(NPARAM, np.nan)       # a slot left unfilled stays nan
+    P[K_PUMP_DISPLACEMENT] = m.pump.displacement
+    P[K_PUMP_SPEED_LIMIT] = m.pump.speed_limit
+    P[K_RELIEF_SET] = m.pump_relief.set_pressure
+    P[K_RELIEF_OVERRIDE] = m.pump_relief.override
+    P[K_VARIABLE_RELIEF_SET] = m.variable_relief.set_pressure
+    P[K_VARIABLE_RELIEF_OVERRIDE] = m.variable_relief.override
+    P[K_CAP_AREA] = m.cylinder.cap_area
+    P[K_ROD_AREA] = m.cylinder.rod_area
+    P[K_CYLINDER_STROKE] = m.cylinder.stroke
+    P[K_END_STOP_STIFFNESS] = m.cylinder.end_stop_stiffness
+    P[K_END_STOP_DAMPING] = m.cylinder.end_stop_damping
+    P[K_VOLUME_A] = m.volumes.node_a
+    P[K_VOLUME_B] = m.volumes.node_b
+    P[K_VOLUME_CAP0] = m.volumes.cap_hose + m.volumes.cap_dead
+    P[K_VOLUME_ROD0] = m.volumes.rod_hose + m.volumes.rod_dead
+    P[K_BULK_MODULUS] = m.oil.bulk_modulus
+    P[K_OIL_DENSITY] = m.oil.density
+    P[K_PRESSURE_FLOOR] = m.oil.pressure_floor
+    P[K_VALVE_CD_AREA] = m.valves.cd_area_max
+    P[K_VALVE_DP_CRITICAL] = m.valves.dp_critical
+    P[K_POPPET_BALL_AREA] = m.pfcv.ball_area
+    P[K_POPPET_SEAT_DIAMETER] = m.pfcv.seat_diameter
+    P[K_POPPET_SEAT_ANNULUS] = m.pfcv.seat_annulus_area
+    P[K_POPPET_TANK_AREA] = m.pfcv.tank_passage_area
+    P[K_POPPET_STROKE] = m.pfcv.stroke
+    P[K_POPPET_MASS] = m.pfcv.mass
+    P[K_POPPET_DAMPING] = m.pfcv.viscous
+    P[K_POPPET_FRICTION] = m.pfcv.friction
+    P[K_POPPET_CD] = m.pfcv.cd
+    P[K_LOAD_MASS] = m.load.mass
+    P[K_LOAD_ARM] = m.load.arm
+    P[K_LOAD_INERTIA] = m.load.inertia
+    P[K_LOAD_DAMPING] = m.load.damping
+    P[K_GRAVITY] = m.load.gravity
+    P[K_INTERNAL_LEAKAGE] = m.effects.internal_leakage
+    P[K_PUMP_LEAKAGE] = m.effects.pump_leakage
+    P[K_ENTRAINED_AIR] = m.effects.entrained_air
+    P[K_FRICTION_COULOMB] = m.effects.cylinder_friction_coulomb
+    P[K_FRICTION_VISCOUS] = m.effects.cylinder_friction_viscous
+    P[K_MOTOR_LAG] = m.effects.motor_lag
+    P[K_IMPLICIT_SUBSTEP] = m.integration.implicit_substep
     return P
 
 
@@ -178,11 +227,11 @@ def pfcv_area(P, lift):
     """PFCV port flow area A(lift) = min(pi d2 lift, annulus, tank passage)."""
     if lift <= 0.0:
         return 0.0
-    a = math.pi * P[K_D2] * lift
-    if P[K_ANN] < a:
-        a = P[K_ANN]
-    if P[K_AT] < a:
-        a = P[K_AT]
+    a = math.pi * P[K_POPPET_SEAT_DIAMETER] * lift
+    if P[K_POPPET_SEAT_ANNULUS] < a:
+        a = P[K_POPPET_SEAT_ANNULUS]
+    if P[K_POPPET_TANK_AREA] < a:
+        a = P[K_POPPET_TANK_AREA]
     return a
 
 
@@ -190,13 +239,13 @@ def pfcv_area(P, lift):
 def cylinder_force(P, x, v, pc, pr):
     """Cylinder force on the linkage, N, positive extending:
     F = p_C A_c - p_R A_r - friction(v) + end-stop force."""
-    f = pc * P[K_AC] - pr * P[K_AR]
-    if P[K_FC] != 0.0 or P[K_BC] != 0.0:
-        f -= P[K_FC] * math.tanh(v / 1e-3) + P[K_BC] * v
+    f = pc * P[K_CAP_AREA] - pr * P[K_ROD_AREA]
+    if P[K_FRICTION_COULOMB] != 0.0 or P[K_FRICTION_VISCOUS] != 0.0:
+        f -= P[K_FRICTION_COULOMB] * math.tanh(v / 1e-3) + P[K_FRICTION_VISCOUS] * v
     if x < 0.0:
-        f += -P[K_ES_K] * x - P[K_ES_D] * v
-    elif x > P[K_STROKE]:
-        f += -P[K_ES_K] * (x - P[K_STROKE]) - P[K_ES_D] * v
+        f += -P[K_END_STOP_STIFFNESS] * x - P[K_END_STOP_DAMPING] * v
+    elif x > P[K_CYLINDER_STROKE]:
+        f += -P[K_END_STOP_STIFFNESS] * (x - P[K_CYLINDER_STROKE]) - P[K_END_STOP_DAMPING] * v
     return f
 
 
@@ -204,33 +253,33 @@ def cylinder_force(P, x, v, pc, pr):
 def _derivs(P, g, pa, pb, pc, pr, y, n, th, om, ua, ub, mode, fl):
     """Pressure and joint derivatives; fills the 13 flows (``ACC_PUMP`` ..
     ``ACC_ROD_SWEPT``) into ``fl``."""
-    rho, dpcr = P[K_RHO], P[K_DPCR]
+    rho, dpcr = P[K_OIL_DENSITY], P[K_VALVE_DP_CRITICAL]
     x, dxdth, _, _, _, _, _ = kinematics(g, th)
     v = dxdth * om
-    qp = P[K_DISP] * n / 60.0
-    qpl = P[K_CPL] * (pa - pb)
-    qrva = relief_flow(pa, P[K_RV_SET], P[K_RV_G])
-    qrvb = relief_flow(pb, P[K_RV_SET], P[K_RV_G])
-    lx = P[K_LX]
-    qta = orifice_flow(P[K_PCD] * pfcv_area(P, y), pa, rho, dpcr)
-    qtb = orifice_flow(P[K_PCD] * pfcv_area(P, lx - y), pb, rho, dpcr)
-    q1a = orifice_flow(ua * P[K_CDAV], pa - pr, rho, dpcr)
-    q1b = orifice_flow(ub * P[K_CDAV], pb - pc, rho, dpcr)
-    qv1 = relief_flow(pc, P[K_VRV_SET], P[K_VRV_G])
-    qv2 = relief_flow(pr, P[K_VRV_SET], P[K_VRV_G])
-    qil = P[K_CIL] * (pc - pr)
-    ac, ar = P[K_AC], P[K_AR]
-    vc = P[K_VC0] + ac * x
-    vr = P[K_VR0] + ar * (P[K_STROKE] - x)
-    kb, air = P[K_BULK], P[K_AIR]
-    dpa = bulk_modulus_eff(pa, kb, air) / P[K_VA] * (qp - qpl - qrva - qta - q1a)
-    dpb = bulk_modulus_eff(pb, kb, air) / P[K_VB] * (-qp + qpl - qrvb - qtb - q1b)
+    qp = P[K_PUMP_DISPLACEMENT] * n / 60.0
+    qpl = P[K_PUMP_LEAKAGE] * (pa - pb)
+    qrva = relief_flow(pa, P[K_RELIEF_SET], P[K_RELIEF_OVERRIDE])
+    qrvb = relief_flow(pb, P[K_RELIEF_SET], P[K_RELIEF_OVERRIDE])
+    lx = P[K_POPPET_STROKE]
+    qta = orifice_flow(P[K_POPPET_CD] * pfcv_area(P, y), pa, rho, dpcr)
+    qtb = orifice_flow(P[K_POPPET_CD] * pfcv_area(P, lx - y), pb, rho, dpcr)
+    q1a = orifice_flow(ua * P[K_VALVE_CD_AREA], pa - pr, rho, dpcr)
+    q1b = orifice_flow(ub * P[K_VALVE_CD_AREA], pb - pc, rho, dpcr)
+    qv1 = relief_flow(pc, P[K_VARIABLE_RELIEF_SET], P[K_VARIABLE_RELIEF_OVERRIDE])
+    qv2 = relief_flow(pr, P[K_VARIABLE_RELIEF_SET], P[K_VARIABLE_RELIEF_OVERRIDE])
+    qil = P[K_INTERNAL_LEAKAGE] * (pc - pr)
+    ac, ar = P[K_CAP_AREA], P[K_ROD_AREA]
+    vc = P[K_VOLUME_CAP0] + ac * x
+    vr = P[K_VOLUME_ROD0] + ar * (P[K_CYLINDER_STROKE] - x)
+    kb, air = P[K_BULK_MODULUS], P[K_ENTRAINED_AIR]
+    dpa = bulk_modulus_eff(pa, kb, air) / P[K_VOLUME_A] * (qp - qpl - qrva - qta - q1a)
+    dpb = bulk_modulus_eff(pb, kb, air) / P[K_VOLUME_B] * (-qp + qpl - qrvb - qtb - q1b)
     dpc = bulk_modulus_eff(pc, kb, air) / vc * (q1b - qv1 - qil - ac * v)
     dpr = bulk_modulus_eff(pr, kb, air) / vr * (q1a - qv2 + qil + ar * v)
     if mode == MECH_BENCH:
         f = cylinder_force(P, x, v, pc, pr)
-        inertia = P[K_LI] + P[K_LM] * P[K_LL] * P[K_LL]
-        tau = f * dxdth - P[K_LM] * P[K_G] * P[K_LL] * math.sin(th) - P[K_LD] * om
+        inertia = P[K_LOAD_INERTIA] + P[K_LOAD_MASS] * P[K_LOAD_ARM] * P[K_LOAD_ARM]
+        tau = f * dxdth - P[K_LOAD_MASS] * P[K_GRAVITY] * P[K_LOAD_ARM] * math.sin(th) - P[K_LOAD_DAMPING] * om
         dom = tau / inertia
     else:
         dom = 0.0
@@ -279,8 +328,8 @@ def _pump_speed(n, u0, u1, s0, s1, h, nlim, taum):
 def _poppet(P, y, yd, pa, pb, h):
     """One semi-implicit Euler sub-step of the PFCV poppet with exact
     zero-band Karnopp friction and inelastic stops. Returns (y, yd)."""
-    lx, m, bf, fs0 = P[K_LX], P[K_PM], P[K_PB], P[K_FS0]
-    fp = (pb - pa) * P[K_AP]
+    lx, m, bf, fs0 = P[K_POPPET_STROKE], P[K_POPPET_MASS], P[K_POPPET_DAMPING], P[K_POPPET_FRICTION]
+    fp = (pb - pa) * P[K_POPPET_BALL_AREA]
     if yd == 0.0:
         if fp > fs0 and y < lx:
             drive = fp - fs0
@@ -307,7 +356,7 @@ def _poppet(P, y, yd, pa, pb, h):
 @njit(cache=True)
 def _chamber_volumes(P, x):
     """(V_C, V_R) at piston position x."""
-    return P[K_VC0] + P[K_AC] * x, P[K_VR0] + P[K_AR] * (P[K_STROKE] - x)
+    return P[K_VOLUME_CAP0] + P[K_CAP_AREA] * x, P[K_VOLUME_ROD0] + P[K_ROD_AREA] * (P[K_CYLINDER_STROKE] - x)
 
 
 @njit(cache=True)
@@ -316,9 +365,9 @@ def _floor_and_books(P, acc, p0, p1, x0):
     (pa, pb, pc, pr, modified in place): the volume it creates is booked as
     cavitation (``ACC_CAV_*``); then the compression ``V/K (p1 - p0)`` of
     each node at the start-of-sub-step volume and modulus (``ACC_COMP_*``)."""
-    floor, kb, air = P[K_PFLOOR], P[K_BULK], P[K_AIR]
+    floor, kb, air = P[K_PRESSURE_FLOOR], P[K_BULK_MODULUS], P[K_ENTRAINED_AIR]
     vc, vr = _chamber_volumes(P, x0)
-    vol = (P[K_VA], P[K_VB], vc, vr)
+    vol = (P[K_VOLUME_A], P[K_VOLUME_B], vc, vr)
     for i in range(4):
         k0 = bulk_modulus_eff(p0[i], kb, air)
         if p1[i] < floor:
@@ -335,7 +384,7 @@ def _heun(P, g, pa, pb, pc, pr, y, n0, n1, th, om, ua0, ub0, ua1, ub1, h, mode, 
     sub-step; the stage-1 pressures are held on the floor.  Fills the flows
     at both stages; returns the new (pa, pb, pc, pr, theta, omega) and x at
     the start."""
-    floor = P[K_PFLOOR]
+    floor = P[K_PRESSURE_FLOOR]
     dpa1, dpb1, dpc1, dpr1, dom1, xa = _derivs(P, g, pa, pb, pc, pr, y, n0, th, om,
                                                ua0, ub0, mode, fl1)
     pa_s = max(pa + h * dpa1, floor)
@@ -355,19 +404,19 @@ def _heun(P, g, pa, pb, pc, pr, y, n0, n1, th, om, ua0, ub0, ua1, ub1, h, mode, 
 def _explicit_books(P, acc, pa, pb, pc, pr, npa, npb, npc, npr, xa):
     """Floor and compression books of the four nodes (:func:`_floored`),
     the chambers at the sub-step's start volumes.  Returns the new pressures."""
-    kb, air, floor = P[K_BULK], P[K_AIR], P[K_PFLOOR]
+    kb, air, floor = P[K_BULK_MODULUS], P[K_ENTRAINED_AIR], P[K_PRESSURE_FLOOR]
     vc, vr = _chamber_volumes(P, xa)
     # the floor of all four nodes first, then the compressions (booking order)
     ka0 = bulk_modulus_eff(pa, kb, air)
     kb0 = bulk_modulus_eff(pb, kb, air)
     kc0 = bulk_modulus_eff(pc, kb, air)
     kr0 = bulk_modulus_eff(pr, kb, air)
-    npa = _floored(acc, 0, npa, P[K_VA], ka0, floor)
-    npb = _floored(acc, 1, npb, P[K_VB], kb0, floor)
+    npa = _floored(acc, 0, npa, P[K_VOLUME_A], ka0, floor)
+    npb = _floored(acc, 1, npb, P[K_VOLUME_B], kb0, floor)
     npc = _floored(acc, 2, npc, vc, kc0, floor)
     npr = _floored(acc, 3, npr, vr, kr0, floor)
-    acc[ACC_COMP_A] += (npa - pa) * P[K_VA] / ka0
-    acc[ACC_COMP_A + 1] += (npb - pb) * P[K_VB] / kb0
+    acc[ACC_COMP_A] += (npa - pa) * P[K_VOLUME_A] / ka0
+    acc[ACC_COMP_A + 1] += (npb - pb) * P[K_VOLUME_B] / kb0
     acc[ACC_COMP_A + 2] += (npc - pc) * vc / kc0
     acc[ACC_COMP_A + 3] += (npr - pr) * vr / kr0
     return npa, npb, npc, npr
@@ -393,7 +442,7 @@ def _advance_explicit(z, u0, u1, P, g, dt, max_h, mode, acc):
     h = dt / nsub
     fl1 = np.empty(NFLOW)
     fl2 = np.empty(NFLOW)
-    nlim, taum = P[K_NLIM], P[K_TAUM]
+    nlim, taum = P[K_PUMP_SPEED_LIMIT], P[K_MOTOR_LAG]
     pa, pb, pc, pr = z[Z_PA], z[Z_PB], z[Z_PC], z[Z_PR]
     y, yd, n, th, om = z[Z_Y], z[Z_YD], z[Z_N], z[Z_TH], z[Z_OM]
     for i in range(nsub):
@@ -487,26 +536,26 @@ def _drelief(p, p_set, gain):
 @njit(cache=True)
 def _jac_pressures(P, w, y, ua, ub, sums, vol, J):
     """Rows 0-3 of the Jacobian, columns p_A..p_R: K/V dS/dp + dK/dp S/V."""
-    rho, dpcr, kb, air = P[K_RHO], P[K_DPCR], P[K_BULK], P[K_AIR]
+    rho, dpcr, kb, air = P[K_OIL_DENSITY], P[K_VALVE_DP_CRITICAL], P[K_BULK_MODULUS], P[K_ENTRAINED_AIR]
     pa, pb, pc, pr = w[0], w[1], w[2], w[3]
-    cpl, cil = P[K_CPL], P[K_CIL]
-    gta = orifice_dflow(P[K_PCD] * pfcv_area(P, y), pa, rho, dpcr)
-    gtb = orifice_dflow(P[K_PCD] * pfcv_area(P, P[K_LX] - y), pb, rho, dpcr)
-    g1a = orifice_dflow(ua * P[K_CDAV], pa - pr, rho, dpcr)
-    g1b = orifice_dflow(ub * P[K_CDAV], pb - pc, rho, dpcr)
+    cpl, cil = P[K_PUMP_LEAKAGE], P[K_INTERNAL_LEAKAGE]
+    gta = orifice_dflow(P[K_POPPET_CD] * pfcv_area(P, y), pa, rho, dpcr)
+    gtb = orifice_dflow(P[K_POPPET_CD] * pfcv_area(P, P[K_POPPET_STROKE] - y), pb, rho, dpcr)
+    g1a = orifice_dflow(ua * P[K_VALVE_CD_AREA], pa - pr, rho, dpcr)
+    g1b = orifice_dflow(ub * P[K_VALVE_CD_AREA], pb - pc, rho, dpcr)
     dS = J            # dS_i/dp_j first, then scaled by K/V in place
-    dS[0, 0] = -cpl - _drelief(pa, P[K_RV_SET], P[K_RV_G]) - gta - g1a
+    dS[0, 0] = -cpl - _drelief(pa, P[K_RELIEF_SET], P[K_RELIEF_OVERRIDE]) - gta - g1a
     dS[0, 1] = cpl
     dS[0, 3] = g1a
     dS[1, 0] = cpl
-    dS[1, 1] = -cpl - _drelief(pb, P[K_RV_SET], P[K_RV_G]) - gtb - g1b
+    dS[1, 1] = -cpl - _drelief(pb, P[K_RELIEF_SET], P[K_RELIEF_OVERRIDE]) - gtb - g1b
     dS[1, 2] = g1b
     dS[2, 1] = g1b
-    dS[2, 2] = -g1b - _drelief(pc, P[K_VRV_SET], P[K_VRV_G]) - cil
+    dS[2, 2] = -g1b - _drelief(pc, P[K_VARIABLE_RELIEF_SET], P[K_VARIABLE_RELIEF_OVERRIDE]) - cil
     dS[2, 3] = cil
     dS[3, 0] = g1a
     dS[3, 2] = cil
-    dS[3, 3] = -g1a - _drelief(pr, P[K_VRV_SET], P[K_VRV_G]) - cil
+    dS[3, 3] = -g1a - _drelief(pr, P[K_VARIABLE_RELIEF_SET], P[K_VARIABLE_RELIEF_OVERRIDE]) - cil
     for i in range(4):
         k = bulk_modulus_eff(w[i], kb, air)
         for j in range(4):
@@ -526,8 +575,8 @@ def _jacobian(P, g, w, y, n, ua, ub, mode, fl, J):
     d2x = (kinematics(g, th + e)[1] - kinematics(g, th - e)[1]) / (2.0 * e)
     vc, vr = _chamber_volumes(P, x)
     sa, sb, sc, sr = _node_sums(P, g, w, y, n, ua, ub, mode, fl)
-    _jac_pressures(P, w, y, ua, ub, (sa, sb, sc, sr), (P[K_VA], P[K_VB], vc, vr), J)
-    ac, ar, kb, air = P[K_AC], P[K_AR], P[K_BULK], P[K_AIR]
+    _jac_pressures(P, w, y, ua, ub, (sa, sb, sc, sr), (P[K_VOLUME_A], P[K_VOLUME_B], vc, vr), J)
+    ac, ar, kb, air = P[K_CAP_AREA], P[K_ROD_AREA], P[K_BULK_MODULUS], P[K_ENTRAINED_AIR]
     kc, kr = bulk_modulus_eff(w[2], kb, air), bulk_modulus_eff(w[3], kb, air)
     # chambers: V(x(theta)) and the swept flow A v, v = dx/dtheta omega
     J[2, 4] = kc * (-ac * dxdth * sc / (vc * vc) - ac * d2x * om / vc)
@@ -546,19 +595,19 @@ def _jac_joint(P, x, dxdth, d2x, w, J):
     v = dxdth * om
     f = cylinder_force(P, x, v, w[2], w[3])
     dfdv = 0.0
-    if P[K_FC] != 0.0 or P[K_BC] != 0.0:
+    if P[K_FRICTION_COULOMB] != 0.0 or P[K_FRICTION_VISCOUS] != 0.0:
         t = math.tanh(v / 1e-3)
-        dfdv -= P[K_FC] * (1.0 - t * t) / 1e-3 + P[K_BC]
+        dfdv -= P[K_FRICTION_COULOMB] * (1.0 - t * t) / 1e-3 + P[K_FRICTION_VISCOUS]
     dfdx = 0.0
-    if x < 0.0 or x > P[K_STROKE]:
-        dfdx = -P[K_ES_K]
-        dfdv -= P[K_ES_D]
-    inertia = P[K_LI] + P[K_LM] * P[K_LL] * P[K_LL]
-    J[5, 2] = P[K_AC] * dxdth / inertia
-    J[5, 3] = -P[K_AR] * dxdth / inertia
+    if x < 0.0 or x > P[K_CYLINDER_STROKE]:
+        dfdx = -P[K_END_STOP_STIFFNESS]
+        dfdv -= P[K_END_STOP_DAMPING]
+    inertia = P[K_LOAD_INERTIA] + P[K_LOAD_MASS] * P[K_LOAD_ARM] * P[K_LOAD_ARM]
+    J[5, 2] = P[K_CAP_AREA] * dxdth / inertia
+    J[5, 3] = -P[K_ROD_AREA] * dxdth / inertia
     dfdth = dfdx * dxdth + dfdv * d2x * om
-    J[5, 4] = (dfdth * dxdth + f * d2x - P[K_LM] * P[K_G] * P[K_LL] * math.cos(th)) / inertia
-    J[5, 5] = (dfdv * dxdth * dxdth - P[K_LD]) / inertia
+    J[5, 4] = (dfdth * dxdth + f * d2x - P[K_LOAD_MASS] * P[K_GRAVITY] * P[K_LOAD_ARM] * math.cos(th)) / inertia
+    J[5, 5] = (dfdv * dxdth * dxdth - P[K_LOAD_DAMPING]) / inertia
 
 
 @njit(cache=True)
@@ -620,9 +669,9 @@ def _newton(P, g, c, w, y, n, ua, ub, mode, dh, A, piv, fl, f, r, fix):
     is set to exactly c + dh f(w_last), so the state and the flows left in
     ``fl`` agree to the last bit.  False on failure."""
     prev = np.inf
-    vac = 0.5 * (P[K_PFLOOR] - P_ATM)
+    vac = 0.5 * (P[K_PRESSURE_FLOOR] - P_ATM)
     for it in range(NEWTON_MAX):
-        if P[K_AIR] > 0.0:
+        if P[K_ENTRAINED_AIR] > 0.0:
             for i in range(4):
                 if w[i] < vac:
                     w[i] = vac        # keep iterates off vacuum (the air law's pole)
@@ -726,7 +775,7 @@ def _poppet_exact(P, y, yd, f0, f1, h):
     seat arrival, all located inside the step); exact zero-band Karnopp
     friction and inelastic seats.  Returns (y, yd, t_seat): t_seat the
     first time after 0 at which it arrives on or leaves a seat (h if none)."""
-    lx, m, b, fs0 = P[K_LX], P[K_PM], P[K_PB], P[K_FS0]
+    lx, m, b, fs0 = P[K_POPPET_STROKE], P[K_POPPET_MASS], P[K_POPPET_DAMPING], P[K_POPPET_FRICTION]
     k = b / m
     c = (f1 - f0) / h
     t, t_seat = 0.0, h
@@ -762,8 +811,8 @@ def _event_cut(P, g, w0, y, yd, n0, ua0, ub0, mode, fl, f, h):
     on or leave a seat (the port areas have a kink there): the force
     (p_B - p_A) A_p extrapolated linearly from its rate at the start."""
     _rhs(P, g, w0, y, n0, ua0, ub0, mode, fl, f)
-    fp = (w0[1] - w0[0]) * P[K_AP]
-    fp1 = fp + (f[1] - f[0]) * P[K_AP] * h
+    fp = (w0[1] - w0[0]) * P[K_POPPET_BALL_AREA]
+    fp1 = fp + (f[1] - f[0]) * P[K_POPPET_BALL_AREA] * h
     _, _, t_seat = _poppet_exact(P, y, yd, fp, fp1, h)
     if t_seat < h and t_seat > 1e-3 * h:
         return t_seat
@@ -789,14 +838,14 @@ def _trbdf2(P, g, w0, y0, yd0, n, u0, u1, s0, s1, h, mode, ws, fl3, books, fix, 
     that the projection books the cavitation volume.  ``f_start``,
     ``fl_start``: f(w0) and its flows (:func:`_event_cut` computed them);
     ``A``, ``piv``, ``vec`` (5 x NW): work space.  Returns (ok, pump speed at the end, local error norm)."""
-    nlim, taum = P[K_NLIM], P[K_TAUM]
+    nlim, taum = P[K_PUMP_SPEED_LIMIT], P[K_MOTOR_LAG]
     sg = s0 + TB_GAMMA * (s1 - s0)
     n0, ng = _pump_speed(n, u0, u1, s0, sg, TB_GAMMA * h, nlim, taum)
     n0, n1 = _pump_speed(n, u0, u1, s0, s1, h, nlim, taum)
     ua0, ub0 = _stage_inputs(u0, u1, s0)
     uag, ubg = _stage_inputs(u0, u1, sg)
     ua1, ub1 = _stage_inputs(u0, u1, s1)
-    f0p = (w0[1] - w0[0]) * P[K_AP]
+    f0p = (w0[1] - w0[0]) * P[K_POPPET_BALL_AREA]
     yg, _, _ = _poppet_exact(P, y0, yd0, f0p, f0p, TB_GAMMA * h)
     y1, _, _ = _poppet_exact(P, y0, yd0, f0p, f0p, h)
     f0, fg, f, r, c = vec[0], vec[1], vec[2], vec[3], vec[4]
@@ -848,7 +897,7 @@ def _floor_cut(P, w0, w1, h, fix):
     pressure, interpolated linearly, reaches the floor (h if none).  A node
     that starts on the floor and ends below it is put in ``fix`` (held on the
     floor); returns (time, whether ``fix`` changed)."""
-    floor = P[K_PFLOOR]
+    floor = P[K_PRESSURE_FLOOR]
     t, changed = h, False
     for i in range(4):
         if w0[i] > floor + 10.0 and w1[i] < floor:
@@ -865,8 +914,8 @@ def _finish_substep(P, g, books, w0, w1, y0, yd0, h):
     sub-step under the force interpolated between start and end pressures."""
     x0 = kinematics(g, w0[4])[0]
     _floor_and_books(P, books, w0[:4].copy(), w1[:4], x0)
-    f0p = (w0[1] - w0[0]) * P[K_AP]
-    f1p = (w1[1] - w1[0]) * P[K_AP]
+    f0p = (w0[1] - w0[0]) * P[K_POPPET_BALL_AREA]
+    f1p = (w1[1] - w1[0]) * P[K_POPPET_BALL_AREA]
     y, yd, _ = _poppet_exact(P, y0, yd0, f0p, f1p, h)
     return y, yd
 
@@ -887,7 +936,7 @@ def _advance_implicit(z, u0, u1, P, g, dt, max_h, mode, acc):
     fl, f = np.empty(NFLOW), np.empty(NW)
     fix = np.zeros(NW, dtype=np.bool_)
     A, piv, vec = np.empty((NW, NW)), np.empty(NW, dtype=np.int64), np.empty((5, NW))
-    nlim, taum = P[K_NLIM], P[K_TAUM]
+    nlim, taum = P[K_PUMP_SPEED_LIMIT], P[K_MOTOR_LAG]
     y, yd, n = z[Z_Y], z[Z_YD], z[Z_N]
     t, h, taken = 0.0, h_nom, 0
     while t < dt * (1.0 - 1e-12):
@@ -939,8 +988,8 @@ def advance(z, u0, u1, P, g, dt, max_h, mode, acc):
     with sub-steps of at most that (docs/circuit.md, "Integrators").
     Returns the number of sub-steps taken.
     """
-    if P[K_HIMP] > 0.0:
-        return _advance_implicit(z, u0, u1, P, g, dt, P[K_HIMP], mode, acc)
+    if P[K_IMPLICIT_SUBSTEP] > 0.0:
+        return _advance_implicit(z, u0, u1, P, g, dt, P[K_IMPLICIT_SUBSTEP], mode, acc)
     return _advance_explicit(z, u0, u1, P, g, dt, max_h, mode, acc)
 
 
