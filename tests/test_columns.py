@@ -8,7 +8,7 @@ import pytest
 from hydrobiped.hydraulics.openloop import TRACE_COLUMNS, simulate, static_state, trace_force
 from hydrobiped.ident.dataset import OPTIONAL, REQUIRED, read_dataset, write_dataset
 from hydrobiped.params import load_model
-from hydrobiped.record.recording import _measured_joint
+from hydrobiped.record.diagnosis import _measured_joint
 from hydrobiped.runlog import COLUMNS, JointLog, columns_from_joint, columns_from_trace
 
 

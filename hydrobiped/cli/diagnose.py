@@ -48,7 +48,7 @@ def add_arguments(p):
 
 def _recorder():
     """The diagnosis recorder, imported before the long fit (rerun is heavy)."""
-    from hydrobiped.record.recording import record_diagnosis
+    from hydrobiped.record.diagnosis import record_diagnosis
     return record_diagnosis
 
 

@@ -191,7 +191,7 @@ def walk_joint_series(res, mjcf) -> dict:
     else NaN).  Passive toes: no demand; torque of their spring-damper."""
     import mujoco
 
-    from hydrobiped.record.recording import scene_model
+    from hydrobiped.record.scene import scene_model
     m = scene_model(mjcf)          # compiled once, shared with the recording's scene
     n = res.time.size
     hinge = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
