@@ -97,16 +97,58 @@ def test_ik_residuals_20_steps():
     assert abs(plan.com[-1, 0] - (p.steps - 1) * p.step_length) < 0.005
 
 
+_POS = np.r_[0:3, 6:9, 15:18]
+
+
+def _errors(solver, q, tg, with_jac: bool):
+    """The IK's task errors (feet pose, pelvis attitude and height, CoM xy)
+    and their Jacobian, written plainly: the reference the optimised
+    WholeBodyIK._solve is checked against."""
+    m, d = solver.model, solver.data
+    if with_jac:
+        pin.computeJointJacobians(m, d, q)
+    else:
+        pin.forwardKinematics(m, d, q)
+    pin.updateFramePlacements(m, d)
+    com = pin.centerOfMass(m, d, q, False)
+    e = np.zeros(18)
+    J = np.zeros((18, m.nv)) if with_jac else None
+    for i, s in enumerate(rb.SIDES):
+        oMf = d.oMf[solver.sole[s]]
+        e[6 * i:6 * i + 3] = tg.foot_pos[s] - oMf.translation
+        e[6 * i + 3:6 * i + 6] = pin.log3(tg.foot_rot[s] @ oMf.rotation.T)
+        if with_jac:
+            J[6 * i:6 * i + 6] = pin.getFrameJacobian(m, d, solver.sole[s],
+                                                      pin.LOCAL_WORLD_ALIGNED)
+    oMp = d.oMi[solver.root]
+    e[12:15] = pin.log3(tg.pelvis_rot @ oMp.rotation.T)
+    e[15] = tg.pelvis_z - oMp.translation[2]
+    e[16:18] = tg.com_xy - com[:2]
+    if with_jac:
+        Jp = pin.getJointJacobian(m, d, solver.root, pin.LOCAL_WORLD_ALIGNED)
+        J[12:15] = Jp[3:6]
+        J[15] = Jp[2]
+        J[16:18] = pin.jacobianCenterOfMass(m, d, q, False)[:2]
+    return e, J, com
+
+
+def _residuals(e):
+    pos = float(np.abs(e[_POS]).max())
+    rot = float(np.sqrt((e[[3, 4, 5, 9, 10, 11, 12, 13, 14]].reshape(3, 3) ** 2)
+                        .sum(axis=1).max()))
+    return pos, rot
+
+
 def _reference_solve(solver, q0, tg):
-    """The original (slow, readable) DLS loop built on WholeBodyIK._errors."""
+    """The original (slow, readable) DLS loop built on _errors."""
     q = q0.copy()
     for name, val in tg.fixed.items():
         q[solver.fixed_idx[name]] = val
     v = np.zeros(solver.model.nv)
     it = 0
     while True:
-        e, J, com = solver._errors(q, tg, with_jac=True)
-        pos, rot = solver._residuals(e)
+        e, J, com = _errors(solver, q, tg, with_jac=True)
+        pos, rot = _residuals(e)
         if max(pos, rot) < solver.tol or it >= solver.max_iter:
             return q, pos, rot, it, com
         Jc = J[:, solver.cols]

@@ -79,43 +79,6 @@ class WholeBodyIK:
         # order of the task vector
         self._rows = np.r_[0:12, 15:18, 14, 18:20]
 
-    def _errors(self, q, tg: PoseTargets, with_jac: bool):
-        m, d = self.model, self.data
-        if with_jac:
-            pin.computeJointJacobians(m, d, q)
-        else:
-            pin.forwardKinematics(m, d, q)
-        pin.updateFramePlacements(m, d)
-        com = pin.centerOfMass(m, d, q, False)
-        e = np.zeros(18)
-        J = np.zeros((18, m.nv)) if with_jac else None
-        for i, s in enumerate(rb.SIDES):
-            oMf = d.oMf[self.sole[s]]
-            e[6 * i:6 * i + 3] = tg.foot_pos[s] - oMf.translation
-            e[6 * i + 3:6 * i + 6] = pin.log3(tg.foot_rot[s] @ oMf.rotation.T)
-            if with_jac:
-                J[6 * i:6 * i + 6] = pin.getFrameJacobian(
-                    m, d, self.sole[s], pin.LOCAL_WORLD_ALIGNED)
-        oMp = d.oMi[self.root]
-        e[12:15] = pin.log3(tg.pelvis_rot @ oMp.rotation.T)
-        e[15] = tg.pelvis_z - oMp.translation[2]
-        e[16:18] = tg.com_xy - com[:2]
-        if with_jac:
-            Jp = pin.getJointJacobian(m, d, self.root, pin.LOCAL_WORLD_ALIGNED)
-            J[12:15] = Jp[3:6]
-            J[15] = Jp[2]
-            J[16:18] = pin.jacobianCenterOfMass(m, d, q, False)[:2]
-        return e, J, com
-
-    _POS = np.r_[0:3, 6:9, 15:18]
-
-    @classmethod
-    def _residuals(cls, e):
-        pos = float(np.abs(e[cls._POS]).max())
-        rot = float(np.sqrt((e[[3, 4, 5, 9, 10, 11, 12, 13, 14]].reshape(3, 3) ** 2)
-                            .sum(axis=1).max()))
-        return pos, rot
-
     def solve(self, q0: np.ndarray, tg: PoseTargets):
         """Returns (q, pos_residual, rot_residual, iterations, com)."""
         q = q0.copy()
@@ -126,8 +89,8 @@ class WholeBodyIK:
                            tg.pelvis_rot, float(tg.pelvis_z), tg.com_xy)
 
     def _solve(self, q, pl, Rl, pr, Rr, Rp, pz, cxy):
-        """The Newton / LM loop of :meth:`solve` (the arithmetic of
-        :meth:`_errors` and the update, with less Python overhead).  ``q``
+        """The Newton / LM loop of :meth:`solve` (the readable reference
+        loop it reproduces bit for bit is in tests/test_gait_ik.py).  ``q``
         has the fixed joints set; targets: left / right sole position and
         rotation, pelvis rotation and height, CoM xy."""
         m, d = self.model, self.data
@@ -141,7 +104,7 @@ class WholeBodyIK:
         gfj, gjj, jcom = pin.getFrameJacobian, pin.getJointJacobian, pin.jacobianCenterOfMass
         integrate, cat, solve = pin.integrate, np.concatenate, np.linalg.solve
         comf, POSITION = pin.centerOfMass, pin.KinematicLevel.POSITION
-        # position targets in the order of _errors' position rows
+        # position targets in the order of the task-error rows (tests/test_gait_ik.py)
         tpos = cat((pl, pr, (pz,), cxy))
         it = 0
         while True:
@@ -159,10 +122,10 @@ class WholeBodyIK:
             rot = float(np.sqrt((w ** 2).sum(axis=1).max()))
             if max(pos, rot) < tol or it >= max_iter:
                 return q, pos, rot, it, com
-            # rows in the order of _errors: left (pos, rot), right, pelvis
+            # task-error rows: left (pos, rot), right, pelvis
             # rot, pelvis z, CoM xy
             e = cat((epos[0:3], wl, epos[3:6], wr, wp, epos[6:9]))
-            # J[:, cols] of _errors (same memory layout, so that the matrix
+            # J[:, cols] of the task errors (same memory layout, so that the matrix
             # products below round exactly as there)
             Jc = cat((gfj(m, d, fl, lwa), gfj(m, d, fr, lwa), gjj(m, d, root, lwa),
                       jcom(m, d, False)))[rows][:, cols]
