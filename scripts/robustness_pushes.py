@@ -39,6 +39,22 @@ def hips_for(name, seed, steps):
                          n_steps=int(steps * 960) + 4000)   # as `hydrobiped walk` builds them
 
 
+def report_row(hips: str, name: str, r, steps: int, t0: float) -> dict:
+    """One walk's row (fall, steps from touchdowns, hip error, stance knee),
+    printed as a line; shared by the robustness scripts."""
+    td = sum(x["t_touch_s"] is not None for x in r.touchdowns)
+    row = {"case": name, "fell": r.fell, "fall_time_s": r.fall_time_s,
+           "fall_cause": r.fall_cause, "steps": r.steps_completed, "touchdowns": td,
+           "hip_max_err_deg": max(r.hip_pitch_max_err_deg.values()),
+           "knee_stance_deg": r.knee_stance_max_flexion_deg,
+           "wall_s": time.perf_counter() - t0}
+    print(f"{hips:9s} {name:12s} fell={str(r.fell):5s} t={r.fall_time_s} "
+          f"cause={r.fall_cause} steps={r.steps_completed}/{steps} touchdowns={td} "
+          f"hip={row['hip_max_err_deg']:.2f} deg knee={row['knee_stance_deg']:.1f} deg "
+          f"({row['wall_s']:.0f} s)", flush=True)
+    return row
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--steps", type=int, default=8)
@@ -51,17 +67,7 @@ def main():
         t0 = time.perf_counter()
         r = wk.run_walk(steps=a.steps, hip_actuator=hips_for(a.hips, a.seed, a.steps),
                         seed=a.seed, pushes=CASES[name])
-        td = sum(t["t_touch_s"] is not None for t in r.touchdowns)
-        row = {"case": name, "fell": r.fell, "fall_time_s": r.fall_time_s,
-               "fall_cause": r.fall_cause, "steps": r.steps_completed, "touchdowns": td,
-               "hip_max_err_deg": max(r.hip_pitch_max_err_deg.values()),
-               "knee_stance_deg": r.knee_stance_max_flexion_deg,
-               "wall_s": time.perf_counter() - t0}
-        rows.append(row)
-        print(f"{a.hips:9s} {name:12s} fell={str(r.fell):5s} t={r.fall_time_s} "
-              f"cause={r.fall_cause} steps={r.steps_completed}/{a.steps} touchdowns={td} "
-              f"hip={row['hip_max_err_deg']:.2f} deg knee={row['knee_stance_deg']:.1f} deg "
-              f"({row['wall_s']:.0f} s)", flush=True)
+        rows.append(report_row(a.hips, name, r, a.steps, t0))
     print(json.dumps(rows))
 
 

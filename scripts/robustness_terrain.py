@@ -16,7 +16,7 @@ from hydrobiped.robot import walk as wk  # noqa: E402
 from hydrobiped.robot.terrain import Terrain  # noqa: E402
 
 sys.path.insert(0, "scripts")
-from robustness_pushes import hips_for  # noqa: E402
+from robustness_pushes import hips_for, report_row  # noqa: E402
 
 CASES = {"flat": (0.0, 0.0), "+3 deg": (3.0, 0.0), "-3 deg": (-3.0, 0.0),
          "+2 cm step": (0.0, 0.02), "-2 cm step": (0.0, -0.02)}
@@ -34,17 +34,7 @@ def main():
         t0 = time.perf_counter()
         ter = None if slope == step == 0.0 else Terrain.for_walk(slope, step, 0.25)
         r = wk.run_walk(steps=a.steps, hip_actuator=hips_for(a.hips, 0, a.steps), terrain=ter)
-        td = sum(t["t_touch_s"] is not None for t in r.touchdowns)
-        row = {"case": name, "fell": r.fell, "fall_time_s": r.fall_time_s,
-               "fall_cause": r.fall_cause, "touchdowns": td, "steps": r.steps_completed,
-               "hip_max_err_deg": max(r.hip_pitch_max_err_deg.values()),
-               "knee_stance_deg": r.knee_stance_max_flexion_deg,
-               "wall_s": time.perf_counter() - t0}
-        rows.append(row)
-        print(f"{a.hips:9s} {name:11s} fell={str(r.fell):5s} t={r.fall_time_s} "
-              f"cause={r.fall_cause} touchdowns={td} steps={r.steps_completed}/{a.steps} "
-              f"hip={row['hip_max_err_deg']:.2f} deg knee={row['knee_stance_deg']:.1f} deg "
-              f"({row['wall_s']:.0f} s)", flush=True)
+        rows.append(report_row(a.hips, name, r, a.steps, t0))
     print(json.dumps(rows))
 
 
