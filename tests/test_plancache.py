@@ -106,3 +106,13 @@ def test_robot_key_sees_the_model():
     inertia.mass = inertia.mass * 1.01
     r.pin_model.inertias[3] = inertia
     assert ik.robot_key(r) != k0
+
+
+def test_plans_live_where_the_source_stamp_clears_them():
+    """hydrobiped/__init__ drops the plans with the numba cache, in the package
+    root's __pycache__ (the subpackage layout must not move them elsewhere)."""
+    from pathlib import Path
+
+    import hydrobiped
+    from hydrobiped.robot import plancache
+    assert plancache.CACHE_DIR == Path(hydrobiped.__file__).resolve().parent / "__pycache__" / "plans"

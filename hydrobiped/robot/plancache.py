@@ -25,7 +25,7 @@ from typing import Callable, Iterable, TypeVar
 
 T = TypeVar("T")
 
-CACHE_DIR = Path(__file__).resolve().parent / "__pycache__" / "plans"
+CACHE_DIR = Path(__file__).resolve().parents[1] / "__pycache__" / "plans"   # the package root's
 MAX_ENTRIES = 64          # oldest entries beyond this are deleted
 ENV = "HYDROBIPED_PLAN_CACHE"
 
