@@ -359,25 +359,6 @@ def _chamber_volumes(P, x):
     return P[K_VOLUME_CAP0] + P[K_CAP_AREA] * x, P[K_VOLUME_ROD0] + P[K_ROD_AREA] * (P[K_CYLINDER_STROKE] - x)
 
 
-@njit(cache=True)
-def _floor_and_books(P, acc, p0, p1, x0):
-    """Pressure floor as a projection of the new node pressures ``p1``
-    (pa, pb, pc, pr, modified in place): the volume it creates is booked as
-    cavitation (``ACC_CAV_*``); then the compression ``V/K (p1 - p0)`` of
-    each node at the start-of-sub-step volume and modulus (``ACC_COMP_*``)."""
-    floor, kb, air = P[K_PRESSURE_FLOOR], P[K_BULK_MODULUS], P[K_ENTRAINED_AIR]
-    vc, vr = _chamber_volumes(P, x0)
-    vol = (P[K_VOLUME_A], P[K_VOLUME_B], vc, vr)
-    for i in range(4):
-        k0 = bulk_modulus_eff(p0[i], kb, air)
-        if p1[i] < floor:
-            acc[ACC_CAV_A + i] += (floor - p1[i]) * vol[i] / k0
-            p1[i] = floor
-    for i in range(4):
-        k0 = bulk_modulus_eff(p0[i], kb, air)
-        acc[ACC_COMP_A + i] += (p1[i] - p0[i]) * vol[i] / k0
-
-
 @njit(cache=True, inline="always")
 def _heun(P, g, pa, pb, pc, pr, y, n0, n1, th, om, ua0, ub0, ua1, ub1, h, mode, fl1, fl2):
     """Heun's method (explicit trapezoid) for pressures and joint over one
@@ -401,9 +382,12 @@ def _heun(P, g, pa, pb, pc, pr, y, n0, n1, th, om, ua0, ub0, ua1, ub1, h, mode, 
 
 
 @njit(cache=True, inline="always")
-def _explicit_books(P, acc, pa, pb, pc, pr, npa, npb, npc, npr, xa):
-    """Floor and compression books of the four nodes (:func:`_floored`),
-    the chambers at the sub-step's start volumes.  Returns the new pressures."""
+def _node_books(P, acc, pa, pb, pc, pr, npa, npb, npc, npr, xa):
+    """Pressure floor and compression books of the four nodes (both schemes):
+    each new pressure projected on the floor, the volume that creates booked
+    as cavitation (:func:`_floored`, ``ACC_CAV_*``), then the compression
+    ``V/K (p_new - p_old)`` at the sub-step's start volumes and moduli
+    (``ACC_COMP_*``).  Returns the new pressures."""
     kb, air, floor = P[K_BULK_MODULUS], P[K_ENTRAINED_AIR], P[K_PRESSURE_FLOOR]
     vc, vr = _chamber_volumes(P, xa)
     # the floor of all four nodes first, then the compressions (booking order)
@@ -457,7 +441,7 @@ def _advance_explicit(z, u0, u1, P, g, dt, max_h, mode, acc):
                                                        ua0, ub0, ua1, ub1, h, mode, fl1, fl2)
         for k in range(NFLOW):
             acc[k] += 0.5 * h * (fl1[k] + fl2[k])
-        npa, npb, npc, npr = _explicit_books(P, acc, pa, pb, pc, pr, npa, npb, npc, npr, xa)
+        npa, npb, npc, npr = _node_books(P, acc, pa, pb, pc, pr, npa, npb, npc, npr, xa)
         # poppet with the pressures at the start of the sub-step
         y, yd = _poppet(P, y, yd, pa, pb, h)
         pa, pb, pc, pr = npa, npb, npc, npr
@@ -913,7 +897,8 @@ def _finish_substep(P, g, books, w0, w1, y0, yd0, h):
     """Floor projection, compression books and the poppet over the
     sub-step under the force interpolated between start and end pressures."""
     x0 = kinematics(g, w0[4])[0]
-    _floor_and_books(P, books, w0[:4].copy(), w1[:4], x0)
+    w1[0], w1[1], w1[2], w1[3] = _node_books(P, books, w0[0], w0[1], w0[2], w0[3],
+                                             w1[0], w1[1], w1[2], w1[3], x0)
     f0p = (w0[1] - w0[0]) * P[K_POPPET_BALL_AREA]
     f1p = (w1[1] - w1[0]) * P[K_POPPET_BALL_AREA]
     y, yd, _ = _poppet_exact(P, y0, yd0, f0p, f1p, h)
