@@ -53,15 +53,17 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from hydrobiped.robot.parameters import FallLimits
+
 F_ON = 50.0          # N, touchdown
 F_OFF = 20.0         # N, foot unloaded (swing)
 TOL_M = 0.05         # m, touchdown within this of the planned footstep
 SETTLE_S = 0.12      # s, after touchdown: foot flat (heel roll time)
 SWING_MIN_S = 0.03   # s, the foot unloaded at least this long: a swing
-FALL_PELVIS_Z = 0.55           # m
-FALL_TILT = math.radians(35.0)  # rad
 FOOT_OFF_M = 0.15              # m
-CAUSES = ("pelvis_height", "trunk_tilt", "foot_off_plan", "non_finite")
+# what walk --json reports as fall_cause (hip_out_of_range: set by the walk)
+CAUSES = ("pelvis_height", "trunk_tilt", "foot_off_plan", "non_finite", "hip_out_of_range")
+_FALL = FallLimits()           # the pelvis / tilt limits of models/robot.toml [fall]
 
 
 @dataclass
@@ -162,7 +164,8 @@ class FallMonitor:
     def __init__(self, trunk_id: int, sole_site_ids, foot_plan: np.ndarray,
                  stance: np.ndarray, foot_off_m: float = FOOT_OFF_M,
                  foot_yaw_plan: np.ndarray | None = None,
-                 pelvis_z_min: float = FALL_PELVIS_Z, tilt_max: float = FALL_TILT):
+                 pelvis_z_min: float = _FALL.pelvis_z_min,
+                 tilt_max: float = _FALL.tilt_max):
         self.trunk_id = int(trunk_id)
         self.pelvis_z_min, self.tilt_max = float(pelvis_z_min), float(tilt_max)
         self.sole = [int(s) for s in sole_site_ids]
