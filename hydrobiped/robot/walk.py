@@ -83,7 +83,7 @@ from hydrobiped.robot import ik as ikm
 from hydrobiped.robot import model as rb
 from hydrobiped.joints.spec import AttachError
 from hydrobiped.robot.parameters import FallLimits, RobotParams, load_robot_params
-from hydrobiped.robot.balance import Balance, BalanceGains
+from hydrobiped.robot.balance import V_HQ, V_HV, V_SOLE, Balance, BalanceGains
 from hydrobiped.robot.references import HIP_JOINTS, SERVO_JOINTS, WalkRefs, walk_references
 
 __all__ = ["run_walk", "plan_walk", "simulate", "walk_result", "WalkResult", "WalkPlan",
@@ -291,10 +291,11 @@ class WalkPlan:
     hip_v: np.ndarray
     hip_act: np.ndarray
     fall: FallLimits
+    soles: np.ndarray         # sole site ids, [left, right]
 
 
 def _index_vector(robot) -> np.ndarray:
-    """The compiled step's indices (walk_balance.IV layout)."""
+    """The compiled step's indices (balance.IV layout: V_ACT ... V_SOLE)."""
     idx = {j: i for i, j in enumerate(SERVO_JOINTS)}
     act = [robot.actuator_id(f"{j}_servo") for j in SERVO_JOINTS]
     cols = [[idx[f"{s}_{j}"] for s in rb.SIDES] for j in ("ankle_pitch", "ankle_roll",
@@ -317,9 +318,9 @@ def plan_walk(params: gt.GaitParams, gains: BalanceGains, need_tau: bool = False
     iv = _index_vector(robot)
     balance = Balance(refs.step_arrays(robot.mj_model.nq), gains, omega, DT, iv, geom_side, 64)
     return WalkPlan(robot, params, gains, plan, ikres, refs, balance, geom_side,
-                    iv[18:20].copy(), iv[20:22].copy(),
+                    iv[V_HQ:V_HQ + 2].copy(), iv[V_HV:V_HV + 2].copy(),
                     np.array([robot.actuator_id(f"{HIP_JOINTS[s]}_motor") for s in rb.SIDES]),
-                    fall if fall is not None else _shipped().fall)
+                    fall if fall is not None else _shipped().fall, iv[V_SOLE:V_SOLE + 2].copy())
 
 
 def _initial_state(wp: WalkPlan, d, seed: int) -> None:
@@ -381,8 +382,7 @@ class _Run:
 
 
 def _fall_monitor(wp: WalkPlan) -> fs.FallMonitor:
-    sole = [wp.robot.site_id(rb.SOLE_SITES[s]) for s in rb.SIDES]
-    return fs.FallMonitor(wp.robot.body_id("trunk"), sole, wp.refs.foot, wp.refs.support,
+    return fs.FallMonitor(wp.robot.body_id("trunk"), wp.soles, wp.refs.foot, wp.refs.support,
                           pelvis_z_min=wp.fall.pelvis_z_min, tilt_max=wp.fall.tilt_max)
 
 
@@ -469,7 +469,7 @@ def walk_result(wp: WalkPlan, run: _Run, wall: float, plan_time: float, cpu: flo
     R, refs, params, n_done = wp.balance.R, wp.refs, wp.params, run.n_done
     t_end = n_done * DT
     sl = slice(0, n_done)
-    soles = {s: wp.robot.site_id(rb.SOLE_SITES[s]) for s in rb.SIDES}
+    soles = dict(zip(rb.SIDES, wp.soles))
     steps_completed, touchdowns = fs.count_steps(wp.robot.mj_model, refs.t[sl], R.rec_q[sl],
                                                  R.rec_f[sl], wp.plan, soles)
     distance = float(R.rec_com[max(n_done - 1, 0), 0] - R.rec_com[0, 0])
