@@ -46,6 +46,7 @@ class IKResult:
     pos_residual: np.ndarray  # (n,) m
     rot_residual: np.ndarray  # (n,) rad
     iterations: np.ndarray    # (n,)
+    at_limit: np.ndarray | None = None   # (n, 12) int8: WholeBodyIK.at_limit
 
     @property
     def max_pos_residual(self) -> float:
@@ -56,129 +57,166 @@ class IKResult:
         return float(self.rot_residual.max())
 
 
+# Joint speed limits of the IK (rad/s), between consecutive frames of a plan:
+# |q[k] - q[k-1]| <= limit * dt.  The MJCF (and so Pinocchio's model) carries
+# no velocity limits, so they are here.  The hip pitch: the hydraulic hip's
+# no-load speed, the pump's full flow (1.6 cm^3 x 6000 rpm) into the cap side
+# (25 mm bore) at the four-bar's longest lever over the walking range
+# -15..+30 deg (40 mm): 8.1 rad/s (robot_hip.toml; docs/robot.md, IK).  The
+# other leg joints are electric servos without a published figure; they get
+# the same 8 rad/s.  The shipped plans peak at 5.7 rad/s (knee) and 3.3 rad/s
+# (hip pitch), so no speed limit binds on them.
+JOINT_SPEED_MAX_RAD_S = {"hip_yaw": 8.0, "hip_roll": 8.0, "hip_pitch": 8.0,
+                         "knee": 8.0, "ankle_pitch": 8.0, "ankle_roll": 8.0}
+KNEE_BRANCH_RAD = 1e-3   # after each Newton step the knee is set to at least this (the
+                         # straight knee is the IK's singularity: this keeps the
+                         # knee-forward branch); not a limit of the box (as one, it
+                         # changed the passes on out-of-reach targets, docs/robot.md)
+
+
 class WholeBodyIK:
+    """The compiled damped-least-squares IK (:mod:`hydrobiped.robot.kinematics`)
+    with the MJCF's joint ranges (through Pinocchio's model) and the speed
+    limits :data:`JOINT_SPEED_MAX_RAD_S` enforced on the 12 leg joints;
+    ``speed_limits=False`` drops the latter, ``position_limits=False`` the
+    former."""
+
     def __init__(self, robot: rb.Robot, damping: float = 1e-10,
-                 tol: float = 1e-6, max_iter: int = 30):
+                 tol: float = 1e-6, max_iter: int = 30,
+                 position_limits: bool = True, speed_limits: bool = True):
+        from hydrobiped.robot import kinematics as kin
         self.robot = robot
         self.model = robot.pin_model
-        self.data = self.model.createData()
         self.damping = damping
         self.tol = tol
         self.max_iter = max_iter
+        self.step_max = 0.2
         self.sole = {s: robot.pin_frame(rb.SOLE_SITES[s]) for s in rb.SIDES}
         self.root = self.model.getJointId(rb.ROOT)
         self.fixed_idx = {n: robot.pin_q_index(n)
                           for n in ("left_toe", "right_toe", "waist_yaw", "waist_roll")}
-        self.eye = np.eye(18)
         self.knees = [robot.pin_q_index(f"{s}_knee") for s in rb.SIDES]
-        self.cols = np.array(list(range(6)) + [
-            robot.pin_v_index(rb.leg_joint(s, j)) for s in rb.SIDES for j in ACTIVE_LEG])
-        # work arrays of the solver loop
-        self._v = np.zeros(self.model.nv)
-        # rows of [J_left; J_right; J_pelvis; J_com] (6 + 6 + 6 + 3) in the
-        # order of the task vector
-        self._rows = np.r_[0:12, 15:18, 14, 18:20]
+        self.joints = [rb.leg_joint(s, j) for s in rb.SIDES for j in ACTIVE_LEG]
+        self.cols = np.array(list(range(6)) + [robot.pin_v_index(n) for n in self.joints])
+        self.vqi = np.array([robot.pin_q_index(n) for n in self.joints], dtype=np.int64)
+        m = self.model
+        self.lo_pos = m.lowerPositionLimit[self.vqi].copy()
+        self.hi_pos = m.upperPositionLimit[self.vqi].copy()
+        self.set_limits(position_limits, speed_limits)
+        self.tree = kin.tree_of(m, [self.sole[s] for s in rb.SIDES],
+                                [m.getJointId(n) for n in self.joints])
+        self._kin = kin
 
-    def solve(self, q0: np.ndarray, tg: PoseTargets):
-        """Returns (q, pos_residual, rot_residual, iterations, com)."""
+    def set_limits(self, position: bool = True, speed: bool = True) -> None:
+        """Which limits the solves enforce."""
+        n = len(self.joints)
+        self.lo = self.lo_pos.copy() if position else np.full(n, -np.inf)
+        self.hi = self.hi_pos.copy() if position else np.full(n, np.inf)
+        self.qmin = np.array([KNEE_BRANCH_RAD if nm.endswith("_knee") else -np.inf
+                              for nm in self.joints])
+        self.vmax = np.array([JOINT_SPEED_MAX_RAD_S[n.split("_", 1)[1]] if speed else np.inf
+                              for n in self.joints])
+
+    def solve(self, q0: np.ndarray, tg: PoseTargets, q_prev: np.ndarray | None = None,
+              dt: float = 0.0):
+        """One frame: returns (q, pos_residual, rot_residual, iterations, com);
+        with ``q_prev`` the speed limits hold against it over ``dt``."""
         q = q0.copy()
         for name, val in tg.fixed.items():
             q[self.fixed_idx[name]] = val
-        return self._solve(q, tg.foot_pos["left"], tg.foot_rot["left"],
-                           tg.foot_pos["right"], tg.foot_rot["right"],
-                           tg.pelvis_rot, float(tg.pelvis_z), tg.com_xy)
+        lo, hi = self.lo.copy(), self.hi.copy()
+        if q_prev is not None:
+            lo = np.maximum(lo, q_prev[self.vqi] - self.vmax * dt)
+            hi = np.minimum(hi, q_prev[self.vqi] + self.vmax * dt)
+        nj = self.model.njoints
+        pos, rot, it, com, _ = self._kin.solve_frame(
+            q, pack_targets(tg), lo, hi, self.qmin, self.vqi, self.tree, self.tol, self.max_iter,
+            self.damping, self.step_max, np.empty((nj, 3, 3)), np.empty((nj, 3)))
+        return q, pos, rot, it, com
 
-    def _solve(self, q, pl, Rl, pr, Rr, Rp, pz, cxy):
-        """The Newton / LM loop of :meth:`solve` (the readable reference
-        loop it reproduces bit for bit is in tests/test_gait_ik.py).  ``q``
-        has the fixed joints set; targets: left / right sole position and
-        rotation, pelvis rotation and height, CoM xy."""
-        m, d = self.model, self.data
-        fl, fr, root = self.sole["left"], self.sole["right"], self.root
-        cols, (k0, k1), rows = self.cols, self.knees, self._rows
-        oMf, oMi = d.oMf, d.oMi
-        v = self._v
-        tol, max_iter, damping = self.tol, self.max_iter, self.damping
-        log3, lwa = pin.log3, pin.LOCAL_WORLD_ALIGNED
-        cJJ, ufp = pin.computeJointJacobians, pin.updateFramePlacement
-        gfj, gjj, jcom = pin.getFrameJacobian, pin.getJointJacobian, pin.jacobianCenterOfMass
-        integrate, cat, solve = pin.integrate, np.concatenate, np.linalg.solve
-        comf, POSITION = pin.centerOfMass, pin.KinematicLevel.POSITION
-        # position targets in the order of the task-error rows (tests/test_gait_ik.py)
-        tpos = cat((pl, pr, (pz,), cxy))
-        it = 0
-        while True:
-            cJJ(m, d, q)
-            ufp(m, d, fl)
-            ufp(m, d, fr)
-            com = comf(m, d, POSITION, False).copy()   # from cJJ's placements
-            Ml, Mr, Mp = oMf[fl], oMf[fr], oMi[root]
-            epos = tpos - cat((Ml.translation, Mr.translation, Mp.translation[2:], com[:2]))
-            wl = log3(Rl @ Ml.rotation.T)
-            wr = log3(Rr @ Mr.rotation.T)
-            wp = log3(Rp @ Mp.rotation.T)
-            pos = float(np.abs(epos).max())
-            w = cat((wl, wr, wp)).reshape(3, 3)
-            rot = float(np.sqrt((w ** 2).sum(axis=1).max()))
-            if max(pos, rot) < tol or it >= max_iter:
-                return q, pos, rot, it, com
-            # task-error rows: left (pos, rot), right, pelvis
-            # rot, pelvis z, CoM xy
-            e = cat((epos[0:3], wl, epos[3:6], wr, wp, epos[6:9]))
-            # J[:, cols] of the task errors (same memory layout, so that the matrix
-            # products below round exactly as there)
-            Jc = cat((gfj(m, d, fl, lwa), gfj(m, d, fr, lwa), gjj(m, d, root, lwa),
-                      jcom(m, d, False)))[rows][:, cols]
-            lam = damping + 1e-2 * float(e @ e)   # Levenberg-Marquardt style
-            A = Jc @ Jc.T
-            A.flat[::19] += lam                   # + lam * I
-            dq = Jc.T @ solve(A, e)
-            nrm = np.abs(dq).max()
-            if nrm > 0.2:
-                dq *= 0.2 / nrm
-            v[cols] = dq
-            q = integrate(m, q, v)
-            # stay on the knee-forward branch (the straight knee is singular)
-            if q[k0] < 1e-3:
-                q[k0] = 1e-3
-            if q[k1] < 1e-3:
-                q[k1] = 1e-3
-            it += 1
+    def task_errors(self, q: np.ndarray, tg: PoseTargets):
+        """(e (18,), J (18, 18)): the task errors of ``q`` and their Jacobian
+        in the 18 variables (compiled kernel)."""
+        nj = self.model.njoints
+        e, J = np.empty(18), np.empty((18, 18))
+        self._kin.task(q, pack_targets(tg), self.tree, np.empty((nj, 3, 3)),
+                       np.empty((nj, 3)), e, J, True)
+        return e, J
 
     def solve_plan(self, plan: GaitPlan, q0: np.ndarray | None = None,
-                   q_init: np.ndarray | None = None) -> IKResult:
-        """Solve every sample of ``plan``; warm start from the previous
-        sample, or from ``q_init[k]`` (e.g. a previous pass) if given."""
-        n = len(plan.t)
-        nq = self.model.nq
+                   q_init: np.ndarray | None = None, limits: bool = True) -> IKResult:
+        """Solve every sample of ``plan``; warm start from the constant-velocity
+        prediction of the two previous samples, or from ``q_init[k]`` (e.g. a
+        previous pass) if given.  ``limits=False``: this pass without the
+        position and speed limits (the knee branch rule stays)."""
+        n, nq = len(plan.t), self.model.nq
+        q = standing_guess(self.robot, plan.pelvis_z[0]) if q0 is None else q0.copy()
+        fixed_names = [f"{s}_toe" for s in rb.SIDES] + list(plan.waist)
+        fidx = np.array([self.fixed_idx[nm] for nm in fixed_names], dtype=np.int64)
+        fval = np.ascontiguousarray(np.stack([plan.toe_angle[s] for s in rb.SIDES]
+                                             + [plan.waist[nm] for nm in plan.waist], axis=1))
+        dt = float(plan.t[1] - plan.t[0]) if n > 1 else 0.0
         Q = np.zeros((n, nq))
         com = np.zeros((n, 3))
-        pres = np.zeros(n)
-        rres = np.zeros(n)
-        its = np.zeros(n, dtype=int)
-        q = standing_guess(self.robot, plan.pelvis_z[0]) if q0 is None else q0.copy()
-        # the targets of plan_targets(plan, k), as arrays
-        fixed_names = [f"{s}_toe" for s in rb.SIDES] + list(plan.waist)
-        fidx = [self.fixed_idx[nm] for nm in fixed_names]
-        fval = np.stack([plan.toe_angle[s] for s in rb.SIDES]
-                        + [plan.waist[nm] for nm in plan.waist], axis=1)
-        pl, pr = plan.foot_pos["left"], plan.foot_pos["right"]
-        Rl, Rr = plan.foot_rot["left"], plan.foot_rot["right"]
-        Rp, pz, cxy = plan.pelvis_rot, plan.pelvis_z.astype(float), plan.com
-        model, integrate, difference = self.model, pin.integrate, pin.difference
-        for k in range(n):
-            if q_init is not None:
-                q = q_init[k].copy()
-            elif k >= 2:   # first-order prediction from the last two solutions
-                q = integrate(model, Q[k - 1], difference(model, Q[k - 2], Q[k - 1]))
-            else:
-                q = q.copy()
-            q[fidx] = fval[k]
-            q, pres[k], rres[k], its[k], com[k] = self._solve(
-                q, pl[k], Rl[k], pr[k], Rr[k], Rp[k], float(pz[k]), cxy[k])
-            Q[k] = q
+        pres, rres = np.zeros(n), np.zeros(n)
+        its, nact = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
+        qi = np.ascontiguousarray(q_init) if q_init is not None else np.zeros((1, nq))
+        free = np.full(len(self.vqi), -np.inf)
+        self._kin.solve_frames(q, plan_target_array(plan), fidx, fval, qi, q_init is not None,
+                               self.lo if limits else free, self.hi if limits else -free,
+                               self.qmin, self.vmax * dt if limits else -free,
+                               self.vqi, self.tree,
+                               self.tol, self.max_iter, self.damping, self.step_max,
+                               Q, pres, rres, its, com, nact)
         return IKResult(t=plan.t.copy(), q=Q, qpos=rb.qpos_pin_to_mj(Q), com=com,
-                        pos_residual=pres, rot_residual=rres, iterations=its)
+                        pos_residual=pres, rot_residual=rres, iterations=its,
+                        at_limit=self.at_limit(Q, dt))
+
+    def at_limit(self, Q: np.ndarray, dt: float) -> np.ndarray:
+        """(n, 12) int8 per leg joint and sample: 1 at a position limit, 2 at the speed limit against the previous
+        sample, 0 inside (within 1e-9 rad)."""
+        x = Q[:, self.vqi]
+        out = np.zeros(x.shape, dtype=np.int8)
+        out[(x <= self.lo + 1e-9) | (x >= self.hi - 1e-9)] = 1
+        if len(x) > 1:
+            step = np.abs(np.diff(x, axis=0))
+            out[1:][step >= self.vmax * dt - 1e-9] = 2
+        return out
+
+
+def limit_report(solver: WholeBodyIK, res: IKResult) -> dict:
+    """Where the IK's limits were active in ``res`` (from ``res.at_limit``):
+    samples at a limit, per joint the samples at a position / speed limit,
+    and the task residuals over those samples (what the limits cost)."""
+    at = res.at_limit
+    if at is None:
+        at = solver.at_limit(res.q, float(res.t[1] - res.t[0]) if len(res.t) > 1 else 0.0)
+    rows = at.any(axis=1)
+    joints = {}
+    for i, name in enumerate(solver.joints):
+        npos, nspd = int((at[:, i] == 1).sum()), int((at[:, i] == 2).sum())
+        if npos or nspd:
+            joints[name] = {"position": npos, "speed": nspd}
+    return {"samples_at_limit": int(rows.sum()), "joints": joints,
+            "pos_residual_max_at_limit_m": float(res.pos_residual[rows].max()) if rows.any() else 0.0,
+            "rot_residual_max_at_limit_rad": float(res.rot_residual[rows].max()) if rows.any() else 0.0}
+
+
+def pack_targets(tg: PoseTargets) -> np.ndarray:
+    """The kernel's packed targets (36,) of one frame."""
+    return np.concatenate((tg.foot_pos["left"], np.ravel(tg.foot_rot["left"]),
+                           tg.foot_pos["right"], np.ravel(tg.foot_rot["right"]),
+                           np.ravel(tg.pelvis_rot), (float(tg.pelvis_z),), tg.com_xy))
+
+
+def plan_target_array(plan: GaitPlan) -> np.ndarray:
+    """The kernel's packed targets (n, 36) of every sample of ``plan``."""
+    n = len(plan.t)
+    return np.ascontiguousarray(np.concatenate((
+        plan.foot_pos["left"], plan.foot_rot["left"].reshape(n, 9),
+        plan.foot_pos["right"], plan.foot_rot["right"].reshape(n, 9),
+        plan.pelvis_rot.reshape(n, 9), plan.pelvis_z.reshape(n, 1).astype(float),
+        plan.com), axis=1))
 
 
 def plan_targets(plan: GaitPlan, k: int) -> PoseTargets:
@@ -308,22 +346,31 @@ def solve_gait_uncached(robot: rb.Robot, params, coarse_dt: float = 0.02,
     lk = {"thigh": legs["thigh"], "shank": legs["shank"]}
     pA = _replace(params, dt=coarse_dt, knee_min=max(params.knee_min, np.deg2rad(12)))
     planA = gt.plan_gait(pA, zc, hip_offset=hips, com_offset_xy=-off, ground=ground, **lk)
-    resA = solver.solve_plan(planA)
+    # the joint limits hold on the last pass, whose joint trajectories the walk
+    # uses.  The earlier passes give only the pelvis xy for the height plan;
+    # they run without them (as before issue 15): pass B's capped iterations
+    # on out-of-reach targets pass through configurations outside the joint
+    # ranges and swing the knee faster than any limit, and boxing them moved
+    # the final 0.25 m plan by 0.02 rad with no limit active in it.
+    resA = solver.solve_plan(planA, limits=False)
     pB = _replace(params, dt=coarse_dt)
     planB = gt.plan_gait(pB, zc, hip_offset=hips, pelvis_from_com=resA.q[:, :2], ground=ground, **lk)
     # pass B only gives the pelvis xy for the fine passes; part of its
     # targets are out of reach (the knee limit binds), so it is capped
     solver.max_iter, full_iter = COARSE_B_ITER, solver.max_iter
-    resB = solver.solve_plan(planB, resA.q[0])
+    resB = solver.solve_plan(planB, resA.q[0], limits=False)
     solver.max_iter = full_iter
     plan = gt.plan_gait(params, zc, hip_offset=hips, ground=ground, **lk)
     pxy = np.stack([np.interp(plan.t, planB.t, resB.q[:, i]) for i in range(2)], axis=1)
     plan = gt.with_pelvis_xy(plan, pxy, hips, legs["thigh"], legs["shank"])
-    res = solver.solve_plan(plan, resB.q[0])
+    res = solver.solve_plan(plan, resB.q[0], limits=False)
     plan = gt.with_pelvis_xy(plan, res.q[:, :2], hips, legs["thigh"], legs["shank"])
     res2 = solver.solve_plan(plan, q_init=res.q)
     change = float(np.abs(res2.q[:, :2] - res.q[:, :2]).max())
-    info = {"com_height": zc, "pelvis_xy_change": change}
+    info = {"com_height": zc, "pelvis_xy_change": change,
+            "ik_limits": {name: limit_report(solver, r) for name, r in
+                          (("coarse_a", resA), ("coarse_b", resB), ("fine_1", res),
+                           ("fine_2", res2))}}
     # second stage of the preview control (Kajita et al. 2003): the
     # multibody ZMP of the solved motion differs from the cart-table ZMP
     # (swing-leg momentum, vertical CoM motion); the preview controller turns
