@@ -13,7 +13,7 @@ PKG = Path(__file__).resolve().parents[1] / "hydrobiped"
 # Layer of each package module, by its longest dotted prefix (docs/architecture.md).
 LAYERS = {
     "base": {"errors", "runlog", "params", "hydraulics", "robot.model", "robot.gait",
-             "robot.ik", "robot.plancache", "robot.spline", "robot.terrain", "ident.dataset", "ident.effects", "ident.plausible",
+             "robot.ik", "robot.kinematics", "robot.plancache", "robot.spline", "robot.terrain", "ident.dataset", "ident.effects", "ident.plausible",
              "ident.replay", "ident.synth"},
     "control": {"control", "joints", "robot"},
     "analysis": {"ident", "study"},

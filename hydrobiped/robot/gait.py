@@ -29,6 +29,7 @@ Default timing is the published WABIAN-2R walk: 0.96 s per step of which
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -286,8 +287,16 @@ def preview_gains(dt: float, zc: float, n_preview: int, q: float = 1.0, r: float
     """Kajita preview controller for the cart-table model.
 
     State x = [c, c', c''], input = jerk, output ZMP p = c - zc/g c''.
-    Returns (A, B, C, K, f) with u_k = -K x_k + sum_j f[j] p_ref[k+1+j].
+    Returns (A, B, C, K, f) with u_k = -K x_k + sum_j f[j] p_ref[k+1+j]
+    (fresh copies of the values :func:`_preview_gains` keeps per argument
+    set: the planner's passes ask for the same gains more than once).
     """
+    return tuple(a.copy() for a in _preview_gains(float(dt), float(zc), int(n_preview),
+                                                  float(q), float(r)))
+
+
+@functools.lru_cache(maxsize=16)
+def _preview_gains(dt: float, zc: float, n_preview: int, q: float, r: float):
     A = np.array([[1.0, dt, dt * dt / 2], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
     B = np.array([[dt ** 3 / 6], [dt * dt / 2], [dt]])
     C = np.array([[1.0, 0.0, -zc / G]])

@@ -156,25 +156,36 @@ def _mv(A, v):
 @njit(cache=True)
 def forward(q, parent, kind, Rpl, ppl, axis, qidx, mass, lever, oR, op):
     """World placements (``oR``, ``op``: (nj, 3, 3), (nj, 3)) of every joint
-    for the Pinocchio configuration ``q``; returns the CoM (3,)."""
+    for the Pinocchio configuration ``q``; returns the CoM (3,).  Written
+    out in scalar loops: numba's small-array temporaries cost more than the
+    arithmetic."""
     nj = len(parent)
     Rj = np.empty((3, 3))
+    T = np.empty((3, 3))
     com = np.zeros(3)
     mt = 0.0
-    oR[0] = np.eye(3)
-    op[0] = 0.0
     for j in range(1, nj):
         i = qidx[j]
         if kind[j] == FREE:
-            _quat_to_rot(q[i + 3], q[i + 4], q[i + 5], q[i + 6], Rj)
-            oR[j] = Rj
-            op[j] = q[i:i + 3]
+            _quat_to_rot(q[i + 3], q[i + 4], q[i + 5], q[i + 6], oR[j])
+            for r in range(3):
+                op[j, r] = q[i + r]
         else:
             p = parent[j]
-            op[j] = op[p] + _mv(oR[p], ppl[j])
             _axis_rot(axis[j], q[i], Rj)
-            oR[j] = _mm(_mm(oR[p], Rpl[j]), Rj)
-        com += mass[j] * (op[j] + _mv(oR[j], lever[j]))
+            for r in range(3):
+                for c in range(3):
+                    T[r, c] = Rpl[j, r, 0] * Rj[0, c] + Rpl[j, r, 1] * Rj[1, c] \
+                        + Rpl[j, r, 2] * Rj[2, c]
+            for r in range(3):
+                op[j, r] = op[p, r] + oR[p, r, 0] * ppl[j, 0] + oR[p, r, 1] * ppl[j, 1] \
+                    + oR[p, r, 2] * ppl[j, 2]
+                for c in range(3):
+                    oR[j, r, c] = oR[p, r, 0] * T[0, c] + oR[p, r, 1] * T[1, c] \
+                        + oR[p, r, 2] * T[2, c]
+        for r in range(3):
+            com[r] += mass[j] * (op[j, r] + oR[j, r, 0] * lever[j, 0]
+                                 + oR[j, r, 1] * lever[j, 1] + oR[j, r, 2] * lever[j, 2])
         mt += mass[j]
     return com / mt
 
@@ -204,10 +215,19 @@ def task(q, tg, tree, oR, op, e, J, want_jac):
     sole position, rotation, pelvis rotation, pelvis height, CoM x y), the
     Jacobian ``J`` (18, 18) of the achieved tasks if ``want_jac``; returns
     (position residual m, orientation residual rad, CoM (3,))."""
+    pf = np.empty((2, 3))
+    pos, rot, com = errors(q, tg, tree, oR, op, pf, e)
+    if want_jac:
+        jacobian(tree, oR, op, pf, com, J)
+    return pos, rot, com
+
+
+@njit(cache=True)
+def errors(q, tg, tree, oR, op, pf, e):
+    """Forward kinematics of ``q`` and the task errors (see :func:`task`);
+    the sole positions into ``pf`` (2, 3)."""
     parent, kind, Rpl, ppl, axis, qidx, col, mass, lever, fj, fR, fp, anc = tree
     com = forward(q, parent, kind, Rpl, ppl, axis, qidx, mass, lever, oR, op)
-    nj = len(parent)
-    pf = np.empty((2, 3))
     for f in range(2):
         j = fj[f]
         Rf = _mm(oR[j], fR[f])
@@ -226,41 +246,121 @@ def task(q, tg, tree, oR, op, e, J, want_jac):
     rot = 0.0
     for i in (3, 9, 12):
         rot = max(rot, np.sqrt(e[i] ** 2 + e[i + 1] ** 2 + e[i + 2] ** 2))
-    if not want_jac:
-        return pos, rot, com
+    return pos, rot, com
+
+
+@njit(cache=True)
+def _cross_col(a, b, J, r, c):
+    """J[r:r+3, c] = a x b."""
+    J[r, c] = a[1] * b[2] - a[2] * b[1]
+    J[r + 1, c] = a[2] * b[0] - a[0] * b[2]
+    J[r + 2, c] = a[0] * b[1] - a[1] * b[0]
+
+
+@njit(cache=True)
+def jacobian(tree, oR, op, pf, com, J):
+    """The Jacobian (18, 18) of the tasks in the variables at the placements
+    of the last :func:`errors` call."""
+    parent, kind, Rpl, ppl, axis, qidx, col, mass, lever, fj, fR, fp, anc = tree
+    nj = len(parent)
     J[:] = 0.0
     R, pr = oR[1], op[1]
     mt = mass[1:].sum()
+    d = np.empty(3)
+    a = np.empty(3)
     for f in range(2):
         r0 = 6 * f
         J[r0:r0 + 3, 0:3] = R
         J[r0 + 3:r0 + 6, 3:6] = R
+        for r in range(3):
+            d[r] = pf[f, r] - pr[r]
         for k in range(3):
-            J[r0:r0 + 3, 3 + k] = _cross(R[:, k], pf[f] - pr)
+            _cross_col(R[:, k], d, J, r0, 3 + k)
     J[12:15, 3:6] = R
     J[15, 0:3] = R[2]
     J[16:18, 0:3] = R[0:2]
+    cj = np.empty((3, 1))
     for k in range(3):
-        J[16:18, 3 + k] = _cross(R[:, k], com - pr)[0:2]
+        _cross_col(R[:, k], com - pr, cj, 0, 0)
+        J[16, 3 + k] = cj[0, 0]
+        J[17, 3 + k] = cj[1, 0]
     # subtree mass and mass moment (sum m c) of every joint
     msub = mass.copy()
-    ssub = np.zeros((nj, 3))
-    for j in range(1, nj):
-        ssub[j] = mass[j] * (op[j] + _mv(oR[j], lever[j]))
+    ssub = np.empty((nj, 3))
+    for j in range(nj):
+        for r in range(3):
+            ssub[j, r] = mass[j] * (op[j, r] + oR[j, r, 0] * lever[j, 0]
+                                    + oR[j, r, 1] * lever[j, 1] + oR[j, r, 2] * lever[j, 2])
     for j in range(nj - 1, 1, -1):
         msub[parent[j]] += msub[j]
-        ssub[parent[j]] += ssub[j]
+        for r in range(3):
+            ssub[parent[j], r] += ssub[j, r]
     for j in range(2, nj):
         c = col[j]
         if c < 0:
             continue
-        a = _mv(oR[j], axis[j])
+        for r in range(3):
+            a[r] = oR[j, r, 0] * axis[j, 0] + oR[j, r, 1] * axis[j, 1] + oR[j, r, 2] * axis[j, 2]
         for f in range(2):
             if anc[f, j]:
-                J[6 * f:6 * f + 3, c] = _cross(a, pf[f] - op[j])
-                J[6 * f + 3:6 * f + 6, c] = a
-        J[16:18, c] = _cross(a, ssub[j] - msub[j] * op[j])[0:2] / mt
-    return pos, rot, com
+                for r in range(3):
+                    d[r] = pf[f, r] - op[j, r]
+                _cross_col(a, d, J, 6 * f, c)
+                for r in range(3):
+                    J[6 * f + 3 + r, c] = a[r]
+        for r in range(3):
+            d[r] = (ssub[j, r] - msub[j] * op[j, r]) / mt
+        _cross_col(a, d, cj, 0, 0)
+        J[16, c] = cj[0, 0]
+        J[17, c] = cj[1, 0]
+
+
+@njit(cache=True)
+def _chol_solve(A, b):
+    """Solve A x = b for symmetric positive definite ``A`` by Cholesky, in
+    place (``A`` becomes its factor, ``b`` the solution): at 18 x 18, LAPACK's
+    call overhead is more than the arithmetic."""
+    n = len(b)
+    for j in range(n):
+        s = A[j, j]
+        for k in range(j):
+            s -= A[j, k] * A[j, k]
+        d = np.sqrt(s)
+        A[j, j] = d
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for k in range(j):
+                s -= A[i, k] * A[j, k]
+            A[i, j] = s / d
+    for i in range(n):
+        s = b[i]
+        for k in range(i):
+            s -= A[i, k] * b[k]
+        b[i] = s / A[i, i]
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for k in range(i + 1, n):
+            s -= A[k, i] * b[k]
+        b[i] = s / A[i, i]
+
+
+@njit(cache=True)
+def _normal(J, e, lam, H, g):
+    """H = J'J + lam I, g = J'e (lower triangle and diagonal of H filled,
+    the upper mirrored)."""
+    n, m = J.shape[1], J.shape[0]
+    for i in range(n):
+        s = 0.0
+        for r in range(m):
+            s += J[r, i] * e[r]
+        g[i] = s
+        for j in range(i + 1):
+            s = 0.0
+            for r in range(m):
+                s += J[r, i] * J[r, j]
+            H[i, j] = s
+            H[j, i] = s
+        H[i, i] += lam
 
 
 @njit(cache=True)
@@ -272,7 +372,9 @@ def box_dls(H, g, lo, hi):
     set; a working bound whose multiplier has the wrong sign is released.
     Returns (x, number of bounds active at x)."""
     n = len(g)
-    x = np.linalg.solve(H, g)
+    x = g.copy()
+    L = H.copy()
+    _chol_solve(L, x)
     if np.all(x >= lo) and np.all(x <= hi):
         return x, 0                      # no bound in the way (the usual case)
     x = np.zeros(n)
@@ -370,6 +472,9 @@ def solve_frame(q, tg, lo, hi, qmin, vqi, tree, tol, max_iter, damping, step_max
     bounds active in the last step)."""
     e = np.empty(NT)
     J = np.empty((NT, NX))
+    pf = np.empty((2, 3))
+    H = np.empty((NX, NX))
+    g = np.empty(NX)
     lod = np.full(NX, -np.inf)
     hid = np.full(NX, np.inf)
     v = np.empty(NX)
@@ -377,17 +482,18 @@ def solve_frame(q, tg, lo, hi, qmin, vqi, tree, tol, max_iter, damping, step_max
         q[vqi[i]] = min(max(q[vqi[i]], lo[i]), hi[i])
     it, nact = 0, 0
     while True:
-        pos, rot, com = task(q, tg, tree, oR, op, e, J, True)
+        pos, rot, com = errors(q, tg, tree, oR, op, pf, e)
         if max(pos, rot) < tol or it >= max_iter:
             return pos, rot, it, com, nact
-        lam = damping + 1e-2 * (e @ e)
-        H = J.T @ J
-        for i in range(NX):
-            H[i, i] += lam
+        jacobian(tree, oR, op, pf, com, J)
+        ee = 0.0
+        for i in range(NT):
+            ee += e[i] * e[i]
+        _normal(J, e, damping + 1e-2 * ee, H, g)
         for i in range(len(vqi)):
             lod[6 + i] = lo[i] - q[vqi[i]]
             hid[6 + i] = hi[i] - q[vqi[i]]
-        v[:], nact = box_dls(H, J.T @ e, lod, hid)
+        v[:], nact = box_dls(H, g, lod, hid)
         nrm = np.abs(v).max()
         if nrm > step_max:
             v *= step_max / nrm
