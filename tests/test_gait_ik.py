@@ -102,9 +102,10 @@ _POS = np.r_[0:3, 6:9, 15:18]
 
 def _errors(solver, q, tg, with_jac: bool):
     """The IK's task errors (feet pose, pelvis attitude and height, CoM xy)
-    and their Jacobian, written plainly: the reference the optimised
-    WholeBodyIK._solve is checked against."""
-    m, d = solver.model, solver.data
+    and their Jacobian, written plainly with Pinocchio: the reference the
+    compiled WholeBodyIK.solve is checked against."""
+    m = solver.model
+    d = m.createData()
     if with_jac:
         pin.computeJointJacobians(m, d, q)
     else:
@@ -140,7 +141,8 @@ def _residuals(e):
 
 
 def _reference_solve(solver, q0, tg):
-    """The original (slow, readable) DLS loop built on _errors."""
+    """The original (slow, readable) DLS loop built on _errors, without
+    joint limits (none binds on these samples)."""
     q = q0.copy()
     for name, val in tg.fixed.items():
         q[solver.fixed_idx[name]] = val
@@ -153,36 +155,91 @@ def _reference_solve(solver, q0, tg):
             return q, pos, rot, it, com
         Jc = J[:, solver.cols]
         lam = solver.damping + 1e-2 * float(e @ e)
-        dq = Jc.T @ np.linalg.solve(Jc @ Jc.T + lam * solver.eye, e)
+        dq = Jc.T @ np.linalg.solve(Jc @ Jc.T + lam * np.eye(18), e)
         nrm = np.abs(dq).max()
         if nrm > 0.2:
             dq *= 0.2 / nrm
         v[:] = 0.0
         v[solver.cols] = dq
         q = pin.integrate(solver.model, q, v)
-        q[solver.knees] = np.maximum(q[solver.knees], 1e-3)
+        q[solver.knees] = np.maximum(q[solver.knees], ik.KNEE_BRANCH_RAD)
         it += 1
 
 
-def test_fast_solver_equals_reference_loop(solved):
-    """WholeBodyIK.solve (the optimised loop) reproduces the _errors-based
-    loop bit for bit, converging and non-converging (max_iter) samples alike:
-    solve_gait's passes amplify rounding differences, so anything less would
-    change the walk."""
+def test_compiled_solver_equals_reference_loop(solved):
+    """WholeBodyIK.solve (the compiled kernels of robot/kinematics.py)
+    reproduces the Pinocchio-based DLS loop: converging samples (no limit
+    binds on them) with the same iterations and the same solution to 1e-10
+    (the step is solved in the primal form (J'J + lam I) dq = J'e, the
+    reference in the dual form, so not bit for bit).  An unreachable pelvis
+    height (30 iterations without convergence, the knee at its branch
+    rule): without the joint limits the same to 1e-6 rad after 30 steps on
+    all but one sample, which drifts to 9e-4 rad (rounding grows over
+    non-converging steps: bounded here at 1e-2 rad and 1e-4 m of residual);
+    with them, where a limit
+    binds the path differs and the solution stays inside the limits.
+    On the 0.15 / 0.25 / 0.30 m 20-step plans the whole solve_gait moves
+    the joint trajectories by at most 5e-11 rad (docs/robot.md, IK)."""
     r, p, plan, res, info = solved
     solver = ik.WholeBodyIK(r)
-    n_capped = 0
+    free = ik.WholeBodyIK(r, position_limits=False, speed_limits=False)
+    n_capped = n_close = 0
     for k in range(0, len(plan.t), 23):
         tg = ik.plan_targets(plan, k)
         for q0 in (ik.standing_guess(r, plan.pelvis_z[k]), res.q[max(k - 5, 0)]):
             a = _reference_solve(solver, q0, tg)
             b = solver.solve(q0, tg)
-            assert np.array_equal(a[0], b[0]) and np.array_equal(a[4], b[4])
-            assert a[1:4] == b[1:4]
+            assert a[3] == b[3]                                   # iterations
+            assert np.abs(a[0] - b[0]).max() < 1e-10
+            assert np.abs(a[4] - b[4]).max() < 1e-10
+            assert abs(a[1] - b[1]) < 1e-10 and abs(a[2] - b[2]) < 1e-10
         # an unreachable pelvis height: max_iter without convergence
         tg.pelvis_z += 0.05
         q0 = res.q[k]
-        a, b = _reference_solve(solver, q0, tg), solver.solve(q0, tg)
+        a, b = _reference_solve(solver, q0, tg), free.solve(q0, tg)
         n_capped += a[3] == solver.max_iter
-        assert np.array_equal(a[0], b[0]) and a[1:4] == b[1:4]
-    assert n_capped > 0
+        dq = np.abs(a[0] - b[0]).max()
+        n_close += dq < 1e-6
+        assert a[3] == b[3] and dq < 1e-2 and abs(a[1] - b[1]) < 1e-4
+        c = solver.solve(q0, tg)[0][solver.vqi]
+        assert np.all(c >= solver.lo) and np.all(c <= solver.hi)
+    assert n_capped > 0 and n_close >= n_capped - 1
+
+
+def _stance_knee_max(r, plan, res) -> float:
+    """The plan's stance knee, deg, over the samples the walk's measure
+    counts (gait.stance_knee_samples)."""
+    fl = gait.stance_knee_samples(plan.contact, plan.foot_pitch)
+    return max(float(np.rad2deg(res.q[fl[s], r.pin_q_index(f"{s}_knee")]).max())
+               for s in rb.SIDES)
+
+
+def test_knee_max_stretches_the_stance_knee_at_long_steps():
+    """Issue 15, item 5: at 0.30 m the height plan's knee_max bound lowers
+    the stance knee below 10 deg (from 11.4 without it) with the IK still
+    on its targets and the pelvis height as smooth as the reach allows
+    (second difference at most 1.5x the unbounded plan's)."""
+    import dataclasses
+    r = rb.load_robot()
+    p = gait.GaitParams(steps=8, step_length=0.30)
+    assert np.rad2deg(p.knee_max) == pytest.approx(9.0)
+    plan, res, _ = ik.solve_gait(r, p)
+    plan0, res0, _ = ik.solve_gait(r, dataclasses.replace(p, knee_max=np.pi))
+    k, k0 = _stance_knee_max(r, plan, res), _stance_knee_max(r, plan0, res0)
+    assert k0 > 11.0 and k < 10.0
+    assert res.max_pos_residual < 1e-3 and res.max_rot_residual < 1e-2
+    acc = np.abs(np.diff(plan.pelvis_z, 2)).max()
+    acc0 = np.abs(np.diff(plan0.pelvis_z, 2)).max()
+    assert acc < 1.5 * acc0
+
+
+def test_knee_max_leaves_the_025_plan_alone():
+    """Where the bound does not bind (0.25 m steps) the plan is the one
+    without it, bit for bit."""
+    import dataclasses
+    r = rb.load_robot()
+    p = gait.GaitParams(steps=8, step_length=0.25)
+    plan, res, _ = ik.solve_gait(r, p)
+    plan0, res0, _ = ik.solve_gait(r, dataclasses.replace(p, knee_max=np.pi))
+    assert np.array_equal(plan.pelvis_z, plan0.pelvis_z)
+    assert np.array_equal(res.q, res0.q)

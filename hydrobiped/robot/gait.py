@@ -70,6 +70,9 @@ class GaitParams:
                                        # 0.15 m steps fall sideways, +-1 deg made
                                        # 0.25 / 0.3 m steps fall (8-step runs)
     knee_min: float = np.deg2rad(4.0)  # rad, least knee flexion the height plan allows
+    knee_max: float = np.deg2rad(9.0)  # rad, most stance-knee flexion the height plan
+                                       # allows where the reach permits (pi: no bound;
+                                       # issue 15: <= 10 deg in the walk, docs/robot.md)
     height_window: float = 0.08        # s, smoothing window of the pelvis height
     start_time: float = 1.2            # s standing before the first step
     end_time: float = 1.5              # s standing after the last step
@@ -373,19 +376,37 @@ def leg_reach(thigh: float, shank: float, knee: float) -> float:
 
 def pelvis_height(p: GaitParams, pelvis_xy: np.ndarray, pelvis_rot: np.ndarray,
                   foot_pos: dict, foot_rot: dict, hip_offset: dict,
-                  thigh: float, shank: float) -> np.ndarray:
+                  thigh: float, shank: float, flat: dict | None = None) -> np.ndarray:
     """Highest pelvis height with both hip-ankle distances <= D(knee_min),
-    smoothed from below."""
+    smoothed from below.  Then, if ``flat`` (side -> bool (n,), the samples
+    where a leg's knee counts as a stance knee) is given and ``p.knee_max``
+    binds somewhere, raised where a stance knee would bend more than
+    ``knee_max`` (hip-ankle distance < D(knee_max)): the raise needed is
+    smoothed from above over the same window (so the pelvis does not jump)
+    and the result is capped by the unsmoothed reach, so knee_min still
+    holds; where the cap binds the knee stays above knee_max.  Where the
+    bound does not bind the height is the plain one, bit for bit."""
     dmax = leg_reach(thigh, shank, p.knee_min)
     h = np.full(len(pelvis_xy), np.inf)
+    lo = np.full(len(pelvis_xy), -np.inf)
+    use_max = flat is not None and p.knee_min < p.knee_max < np.pi
+    dmin = leg_reach(thigh, shank, p.knee_max) if use_max else 0.0
     for side in ("left", "right"):
         ankle = foot_pos[side] + np.einsum("nij,j->ni", foot_rot[side], -SOLE)
         off = np.einsum("nij,j->ni", pelvis_rot, hip_offset[side])
         dxy = pelvis_xy + off[:, :2] - ankle[:, :2]
-        dz = np.sqrt(np.maximum(dmax ** 2 - np.sum(dxy ** 2, axis=1), 0.0))
+        r2 = np.sum(dxy ** 2, axis=1)
+        dz = np.sqrt(np.maximum(dmax ** 2 - r2, 0.0))
         h = np.minimum(h, ankle[:, 2] + dz - off[:, 2])
+        if use_max:
+            zl = ankle[:, 2] + np.sqrt(np.maximum(dmin ** 2 - r2, 0.0)) - off[:, 2]
+            lo = np.maximum(lo, np.where(flat[side], zl, -np.inf))
     w = int(round(p.height_window / p.dt / 2))
-    return _lower_smooth(h, w)
+    z = _lower_smooth(h, w)
+    if use_max and np.any(lo > z):
+        raise_ = -_lower_smooth(-np.maximum(lo - z, 0.0), w)
+        z = np.minimum(h, z + raise_)
+    return z
 
 
 def plan_gait(p: GaitParams, com_height: float, pelvis_from_com=None,
@@ -435,7 +456,8 @@ def plan_gait(p: GaitParams, com_height: float, pelvis_from_com=None,
         hip_offset = {"left": np.array([0.0, 0.069, -0.084]),
                       "right": np.array([0.0, -0.069, -0.084])}
     pxy = (com - np.asarray(com_offset_xy)) if pelvis_from_com is None else pelvis_from_com
-    pz = pelvis_height(p, pxy, pelvis_rot, foot_pos, foot_rot, hip_offset, thigh, shank)
+    pz = pelvis_height(p, pxy, pelvis_rot, foot_pos, foot_rot, hip_offset, thigh, shank,
+                       stance_knee_samples(contact, foot_pitch))
     return GaitPlan(params=p, t=t, footsteps=steps, foot_pos=foot_pos,
                     foot_pitch=foot_pitch, foot_rot=foot_rot, toe_angle=toe,
                     contact=contact, stance=stance, zmp_ref=zmp, com=com,
@@ -444,8 +466,23 @@ def plan_gait(p: GaitParams, com_height: float, pelvis_from_com=None,
                     waist={"waist_yaw": -yaw, "waist_roll": -roll})
 
 
+def stance_knee_samples(contact: dict, foot_pitch: dict) -> dict:
+    """Side -> bool (n,): the plan samples whose knee counts as a stance
+    knee: the foot on the ground with its heel down, and the sample before
+    each touchdown (the walk's stance-knee measure, ``WalkRefs.support`` at
+    1 kHz, starts half a plan interval before the planned contact, where the
+    knee is interpolated from that sample)."""
+    out = {}
+    for s in contact:
+        c = contact[s] & (foot_pitch[s] <= 1e-4)
+        c[:-1] |= c[1:] & ~contact[s][:-1]
+        out[s] = c
+    return out
+
+
 def with_pelvis_xy(plan: GaitPlan, pelvis_xy: np.ndarray, hip_offset, thigh, shank) -> GaitPlan:
     """Re-plan the pelvis height for a known pelvis xy trajectory."""
     pz = pelvis_height(plan.params, pelvis_xy, plan.pelvis_rot, plan.foot_pos,
-                       plan.foot_rot, hip_offset, thigh, shank)
+                       plan.foot_rot, hip_offset, thigh, shank,
+                       stance_knee_samples(plan.contact, plan.foot_pitch))
     return replace(plan, pelvis_z=pz)

@@ -344,7 +344,8 @@ def solve_gait_uncached(robot: rb.Robot, params, coarse_dt: float = 0.02,
     hips = hip_offsets(robot)
     legs = leg_lengths(robot)
     lk = {"thigh": legs["thigh"], "shank": legs["shank"]}
-    pA = _replace(params, dt=coarse_dt, knee_min=max(params.knee_min, np.deg2rad(12)))
+    pA = _replace(params, dt=coarse_dt, knee_min=max(params.knee_min, np.deg2rad(12)),
+                  knee_max=np.pi)
     planA = gt.plan_gait(pA, zc, hip_offset=hips, com_offset_xy=-off, ground=ground, **lk)
     # the joint limits hold on the last pass, whose joint trajectories the walk
     # uses.  The earlier passes give only the pelvis xy for the height plan;
@@ -353,18 +354,24 @@ def solve_gait_uncached(robot: rb.Robot, params, coarse_dt: float = 0.02,
     # ranges and swing the knee faster than any limit, and boxing them moved
     # the final 0.25 m plan by 0.02 rad with no limit active in it.
     resA = solver.solve_plan(planA, limits=False)
-    pB = _replace(params, dt=coarse_dt)
+    # the coarse passes plan without the stance-knee bound (knee_max): pass A's
+    # 12 deg knee_min excludes it, and pass B only feeds the pelvis xy
+    pB = _replace(params, dt=coarse_dt, knee_max=np.pi)
     planB = gt.plan_gait(pB, zc, hip_offset=hips, pelvis_from_com=resA.q[:, :2], ground=ground, **lk)
     # pass B only gives the pelvis xy for the fine passes; part of its
     # targets are out of reach (the knee limit binds), so it is capped
     solver.max_iter, full_iter = COARSE_B_ITER, solver.max_iter
     resB = solver.solve_plan(planB, resA.q[0], limits=False)
     solver.max_iter = full_iter
-    plan = gt.plan_gait(params, zc, hip_offset=hips, ground=ground, **lk)
+    # the stance-knee bound (knee_max) enters with the last pass's height plan
+    # only: where it does not bind there, the plan is the one without it
+    plan = gt.plan_gait(_replace(params, knee_max=np.pi), zc, hip_offset=hips, ground=ground,
+                        **lk)
     pxy = np.stack([np.interp(plan.t, planB.t, resB.q[:, i]) for i in range(2)], axis=1)
     plan = gt.with_pelvis_xy(plan, pxy, hips, legs["thigh"], legs["shank"])
     res = solver.solve_plan(plan, resB.q[0], limits=False)
-    plan = gt.with_pelvis_xy(plan, res.q[:, :2], hips, legs["thigh"], legs["shank"])
+    plan = gt.with_pelvis_xy(_replace(plan, params=params), res.q[:, :2], hips,
+                             legs["thigh"], legs["shank"])
     res2 = solver.solve_plan(plan, q_init=res.q)
     change = float(np.abs(res2.q[:, :2] - res.q[:, :2]).max())
     info = {"com_height": zc, "pelvis_xy_change": change,
