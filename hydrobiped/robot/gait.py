@@ -22,7 +22,9 @@ Builds, on a uniform time grid (default 100 Hz), the task-space targets that
 * pelvis height: as high as the legs allow with the knees at least
   ``knee_min`` flexed (hip-ankle distance <= D(knee_min)), i.e. lowered only as
   needed, smoothed by a moving minimum followed by a triangular average (so
-  the smoothed height never exceeds the allowed one).
+  the smoothed height never exceeds the allowed one); then raised where a
+  stance knee would bend more than ``knee_max`` (issue 15: stretched knees
+  at 0.30 m steps), by a raise smoothed from above and capped by the reach.
 
 Default timing is the published WABIAN-2R walk: 0.96 s per step of which
 0.06 s double support and 0.90 s single support, step length 0.25 m.
@@ -72,7 +74,8 @@ class GaitParams:
     knee_min: float = np.deg2rad(4.0)  # rad, least knee flexion the height plan allows
     knee_max: float = np.deg2rad(9.0)  # rad, most stance-knee flexion the height plan
                                        # allows where the reach permits (pi: no bound;
-                                       # issue 15: <= 10 deg in the walk, docs/robot.md)
+                                       # issue 15: <= 10 deg in the walk, docs/robot.md;
+                                       # flat ground only: ik.solve_gait)
     height_window: float = 0.08        # s, smoothing window of the pelvis height
     start_time: float = 1.2            # s standing before the first step
     end_time: float = 1.5              # s standing after the last step

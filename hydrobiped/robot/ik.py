@@ -1,7 +1,7 @@
-"""Whole-body inverse kinematics with Pinocchio (damped least squares).
+"""Whole-body inverse kinematics (damped least squares with joint limits).
 
-Tasks (18 equations) solved exactly for the 18 free variables (free-flyer and
-the 12 leg joints hip yaw/roll/pitch, knee, ankle pitch/roll):
+Tasks (18 equations) for the 18 free variables (free-flyer and the 12 leg
+joints hip yaw/roll/pitch, knee, ankle pitch/roll):
 
 * each sole site: 6D pose (position + orientation);
 * pelvis (root) orientation (3) and height (1);
@@ -9,8 +9,25 @@ the 12 leg joints hip yaw/roll/pitch, knee, ankle pitch/roll):
 
 The toe joints and the 2 waist joints are prescribed by the gait (toe keeps
 the toe segment flat during toe-off, waist cancels the pelvis rotation).
-Each sample is warm-started from the previous solution; Newton steps
-``dq = J^T (J J^T + lambda I)^-1 e`` until the error is below ``tol``.
+Each sample is warm-started from the previous solutions; Levenberg-Marquardt
+steps ``(J'J + lambda I) dq = J'e`` until the error is below ``tol``, in
+compiled code (:mod:`hydrobiped.robot.kinematics`, one call per pass over a
+plan; its kinematics and Jacobian are checked against Pinocchio's).
+
+Limits (issue 15): every step keeps the 12 leg joints inside the MJCF's
+joint ranges (Pinocchio's ``lowerPositionLimit`` / ``upperPositionLimit``,
+read from the same ``models/wabian.xml``) by a bounded least-squares step
+(``kinematics.box_dls``); between consecutive samples of a plan each joint
+moves at most :data:`JOINT_SPEED_MAX_RAD_S` x dt (a sample that would move
+faster is solved again with the box narrowed).  Where a limit binds the
+task residual grows; :func:`limit_report` says where and by how much, and
+``solve_gait`` puts it in ``info["ik_limits"]`` per pass.  pink (pin-pink,
+the task-based IK on Pinocchio) installs here, but is not used: it is a
+differential IK (one QP per step through qpsolvers, about 140 us a step
+measured on this robot's 18 tasks, against about 7 us for a compiled step),
+which would put the 20-step plan (about 6,600 frames of 2-3 steps) at
+seconds, against the 0.3 s target; its configuration and velocity limits
+are the box constraints solved here.
 Residuals reported: position (feet, pelvis height, CoM) in m and
 orientation (feet, pelvis) in rad, max over the trajectory.
 """
@@ -370,11 +387,26 @@ def solve_gait_uncached(robot: rb.Robot, params, coarse_dt: float = 0.02,
     pxy = np.stack([np.interp(plan.t, planB.t, resB.q[:, i]) for i in range(2)], axis=1)
     plan = gt.with_pelvis_xy(plan, pxy, hips, legs["thigh"], legs["shank"])
     res = solver.solve_plan(plan, resB.q[0], limits=False)
-    plan = gt.with_pelvis_xy(_replace(plan, params=params), res.q[:, :2], hips,
+    # on terrain the bound is off: uphill the stance knee (20 deg) is the slope's
+    # geometry, and raising the pelvis towards knee_max drove the knees past
+    # their speed limit and the IK 2 cm off its targets (+3 deg, +2 cm step)
+    p_last = params if ground is None else _replace(params, knee_max=np.pi)
+    plan = gt.with_pelvis_xy(_replace(plan, params=p_last), res.q[:, :2], hips,
                              legs["thigh"], legs["shank"])
     res2 = solver.solve_plan(plan, q_init=res.q)
     change = float(np.abs(res2.q[:, :2] - res.q[:, :2]).max())
-    info = {"com_height": zc, "pelvis_xy_change": change,
+    # where the stance-knee bound raised the pelvis, the pelvis xy moves more
+    # than the fixed point's usual 1e-4 m: re-plan the height from the new xy
+    # and solve again (KNEE_PASSES at most; none where the bound is idle)
+    n_knee = 0
+    while n_knee < KNEE_PASSES and _knee_bound_active(plan, res2.q[:, :2] if n_knee
+                                                      else res.q[:, :2], hips, legs):
+        prev = res2
+        plan = gt.with_pelvis_xy(plan, res2.q[:, :2], hips, legs["thigh"], legs["shank"])
+        res2 = solver.solve_plan(plan, q_init=res2.q)
+        change = float(np.abs(res2.q[:, :2] - prev.q[:, :2]).max())
+        n_knee += 1
+    info = {"com_height": zc, "pelvis_xy_change": change, "knee_passes": n_knee,
             "ik_limits": {name: limit_report(solver, r) for name, r in
                           (("coarse_a", resA), ("coarse_b", resB), ("fine_1", res),
                            ("fine_2", res2))}}
@@ -403,6 +435,19 @@ def solve_gait_uncached(robot: rb.Robot, params, coarse_dt: float = 0.02,
         info["zmp_error_after"] = float(np.abs(
             multibody_zmp(robot, res2.q, params.dt) - plan.zmp_ref).max())
     return plan, res2, info
+
+
+KNEE_PASSES = 2   # extra fine passes where the knee_max bound raised the pelvis
+
+
+def _knee_bound_active(plan, pelvis_xy, hips, legs) -> bool:
+    """Whether ``plan``'s height (planned for ``pelvis_xy``) differs from the
+    one without the stance-knee bound."""
+    from dataclasses import replace as _replace
+    from hydrobiped.robot import gait as gt
+    free = gt.with_pelvis_xy(_replace(plan, params=_replace(plan.params, knee_max=np.pi)),
+                             pelvis_xy, hips, legs["thigh"], legs["shank"])
+    return not np.array_equal(free.pelvis_z, plan.pelvis_z)
 
 
 def plan_velocities(robot: rb.Robot, Q: np.ndarray, dt: float):
