@@ -395,18 +395,7 @@ def solve_gait_uncached(robot: rb.Robot, params, coarse_dt: float = 0.02,
                              legs["thigh"], legs["shank"])
     res2 = solver.solve_plan(plan, q_init=res.q)
     change = float(np.abs(res2.q[:, :2] - res.q[:, :2]).max())
-    # where the stance-knee bound raised the pelvis, the pelvis xy moves more
-    # than the fixed point's usual 1e-4 m: re-plan the height from the new xy
-    # and solve again (KNEE_PASSES at most; none where the bound is idle)
-    n_knee = 0
-    while n_knee < KNEE_PASSES and _knee_bound_active(plan, res2.q[:, :2] if n_knee
-                                                      else res.q[:, :2], hips, legs):
-        prev = res2
-        plan = gt.with_pelvis_xy(plan, res2.q[:, :2], hips, legs["thigh"], legs["shank"])
-        res2 = solver.solve_plan(plan, q_init=res2.q)
-        change = float(np.abs(res2.q[:, :2] - prev.q[:, :2]).max())
-        n_knee += 1
-    info = {"com_height": zc, "pelvis_xy_change": change, "knee_passes": n_knee,
+    info = {"com_height": zc, "pelvis_xy_change": change,
             "ik_limits": {name: limit_report(solver, r) for name, r in
                           (("coarse_a", resA), ("coarse_b", resB), ("fine_1", res),
                            ("fine_2", res2))}}
@@ -435,19 +424,6 @@ def solve_gait_uncached(robot: rb.Robot, params, coarse_dt: float = 0.02,
         info["zmp_error_after"] = float(np.abs(
             multibody_zmp(robot, res2.q, params.dt) - plan.zmp_ref).max())
     return plan, res2, info
-
-
-KNEE_PASSES = 2   # extra fine passes where the knee_max bound raised the pelvis
-
-
-def _knee_bound_active(plan, pelvis_xy, hips, legs) -> bool:
-    """Whether ``plan``'s height (planned for ``pelvis_xy``) differs from the
-    one without the stance-knee bound."""
-    from dataclasses import replace as _replace
-    from hydrobiped.robot import gait as gt
-    free = gt.with_pelvis_xy(_replace(plan, params=_replace(plan.params, knee_max=np.pi)),
-                             pelvis_xy, hips, legs["thigh"], legs["shank"])
-    return not np.array_equal(free.pelvis_z, plan.pelvis_z)
 
 
 def plan_velocities(robot: rb.Robot, Q: np.ndarray, dt: float):
