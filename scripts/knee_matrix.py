@@ -41,7 +41,8 @@ def main():
                     p = replace(p, knee_max=float(np.deg2rad(a.knee_max_deg)))
                 r = wk.run_walk(params=p, hip_actuator=hips_for(h, seed, a.steps), seed=seed)
                 print(json.dumps({
-                    "knee_max_deg": round(float(np.rad2deg(p.knee_max)), 3), "step_length_m": L,
+                    "knee_max_deg": round(float(np.rad2deg(getattr(p, "knee_max", np.pi))), 3),
+                    "step_length_m": L,
                     "hips": h, "seed": seed, "knee_deg": round(r.knee_stance_max_flexion_deg, 2),
                     "fell": r.fell, "fall_time_s": r.fall_time_s, "fall_cause": r.fall_cause,
                     "steps": r.steps_completed,
