@@ -1,6 +1,8 @@
 """A disk cache for deterministic, expensive results (the walk's gait plan
-and its whole-body IK, about 1.2 s for 20 steps): the result of a pure
-function of its inputs is stored once and loaded by later runs.
+and its whole-body IK: about 0.2 s for 20 steps since the IK is compiled,
+1.1 s before, on the same loaded machine; scripts/bench_plan.py): the
+result of a pure function of its inputs is stored once and loaded by later
+runs.
 
 The key is a SHA-256 of the caller's inputs (as bytes) *and* of every package
 source file (the stamp that ``hydrobiped/__init__.py`` keeps for the numba
