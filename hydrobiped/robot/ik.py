@@ -361,25 +361,7 @@ def solve_gait_uncached(robot: rb.Robot, params, coarse_dt: float = 0.02,
     hips = hip_offsets(robot)
     legs = leg_lengths(robot)
     lk = {"thigh": legs["thigh"], "shank": legs["shank"]}
-    pA = _replace(params, dt=coarse_dt, knee_min=max(params.knee_min, np.deg2rad(12)),
-                  knee_max=np.pi)
-    planA = gt.plan_gait(pA, zc, hip_offset=hips, com_offset_xy=-off, ground=ground, **lk)
-    # the joint limits hold on the last pass, whose joint trajectories the walk
-    # uses.  The earlier passes give only the pelvis xy for the height plan;
-    # they run without them (as before issue 15): pass B's capped iterations
-    # on out-of-reach targets pass through configurations outside the joint
-    # ranges and swing the knee faster than any limit, and boxing them moved
-    # the final 0.25 m plan by 0.02 rad with no limit active in it.
-    resA = solver.solve_plan(planA, limits=False)
-    # the coarse passes plan without the stance-knee bound (knee_max): pass A's
-    # 12 deg knee_min excludes it, and pass B only feeds the pelvis xy
-    pB = _replace(params, dt=coarse_dt, knee_max=np.pi)
-    planB = gt.plan_gait(pB, zc, hip_offset=hips, pelvis_from_com=resA.q[:, :2], ground=ground, **lk)
-    # pass B only gives the pelvis xy for the fine passes; part of its
-    # targets are out of reach (the knee limit binds), so it is capped
-    solver.max_iter, full_iter = COARSE_B_ITER, solver.max_iter
-    resB = solver.solve_plan(planB, resA.q[0], limits=False)
-    solver.max_iter = full_iter
+    resA, resB, planB = _coarse_passes(solver, params, coarse_dt, zc, off, hips, lk, ground)
     # the stance-knee bound (knee_max) enters with the last pass's height plan
     # only: where it does not bind there, the plan is the one without it
     plan = gt.plan_gait(_replace(params, knee_max=np.pi), zc, hip_offset=hips, ground=ground,
@@ -399,11 +381,50 @@ def solve_gait_uncached(robot: rb.Robot, params, coarse_dt: float = 0.02,
             "ik_limits": {name: limit_report(solver, r) for name, r in
                           (("coarse_a", resA), ("coarse_b", resB), ("fine_1", res),
                            ("fine_2", res2))}}
-    # second stage of the preview control (Kajita et al. 2003): the
-    # multibody ZMP of the solved motion differs from the cart-table ZMP
-    # (swing-leg momentum, vertical CoM motion); the preview controller turns
-    # the ZMP error into a CoM correction and the IK is solved again.
-    for _ in range(zmp_passes):
+    plan, res2 = _zmp_passes(robot, solver, plan, res2, params, zc, hips, legs, zmp_passes,
+                             info)
+    return plan, res2, info
+
+
+def _coarse_passes(solver, params, coarse_dt, zc, off, hips, lk, ground):
+    """Passes A and B of :func:`solve_gait_uncached` at ``coarse_dt``: they
+    give the pelvis xy for the fine passes.  Returns (resA, resB, planB)."""
+    from dataclasses import replace as _replace
+    from hydrobiped.robot import gait as gt
+    # the coarse passes plan without the stance-knee bound (knee_max): pass A's
+    # 12 deg knee_min excludes it, and pass B only feeds the pelvis xy
+    pA = _replace(params, dt=coarse_dt, knee_min=max(params.knee_min, np.deg2rad(12)),
+                  knee_max=np.pi)
+    planA = gt.plan_gait(pA, zc, hip_offset=hips, com_offset_xy=-off, ground=ground, **lk)
+    # the joint limits hold on the last pass, whose joint trajectories the walk
+    # uses.  The earlier passes give only the pelvis xy for the height plan;
+    # they run without them (as before issue 15): pass B's capped iterations
+    # on out-of-reach targets pass through configurations outside the joint
+    # ranges and swing the knee faster than any limit, and boxing them moved
+    # the final 0.25 m plan by 0.02 rad with no limit active in it.
+    resA = solver.solve_plan(planA, limits=False)
+    pB = _replace(params, dt=coarse_dt, knee_max=np.pi)
+    planB = gt.plan_gait(pB, zc, hip_offset=hips, pelvis_from_com=resA.q[:, :2], ground=ground,
+                         **lk)
+    # part of pass B's targets are out of reach (the knee limit binds), so it
+    # is capped
+    solver.max_iter, full_iter = COARSE_B_ITER, solver.max_iter
+    try:
+        resB = solver.solve_plan(planB, resA.q[0], limits=False)
+    finally:
+        solver.max_iter = full_iter
+    return resA, resB, planB
+
+
+def _zmp_passes(robot, solver, plan, res2, params, zc, hips, legs, n: int, info: dict):
+    """Second stage of the preview control (Kajita et al. 2003), ``n``
+    times: the multibody ZMP of the solved motion differs from the
+    cart-table ZMP (swing-leg momentum, vertical CoM motion); the preview
+    controller turns the ZMP error into a CoM correction and the IK is
+    solved again.  Returns (plan, IKResult); figures into ``info``."""
+    from dataclasses import replace as _replace
+    from hydrobiped.robot import gait as gt
+    for _ in range(n):
         zmp_mb = multibody_zmp(robot, res2.q, params.dt)
         err = zmp_mb - plan.zmp_ref
         # the plan has isolated kinks (heel rise / landing); smooth over 70 ms
@@ -420,10 +441,10 @@ def solve_gait_uncached(robot: rb.Robot, params, coarse_dt: float = 0.02,
         res2 = solver.solve_plan(plan, q_init=res2.q)
         info["zmp_error_before"] = float(np.abs(err).max())
         info["pelvis_xy_change"] = float(np.abs(res2.q[:, :2] - res_prev.q[:, :2]).max())
-    if zmp_passes:
+    if n:
         info["zmp_error_after"] = float(np.abs(
             multibody_zmp(robot, res2.q, params.dt) - plan.zmp_ref).max())
-    return plan, res2, info
+    return plan, res2
 
 
 def plan_velocities(robot: rb.Robot, Q: np.ndarray, dt: float):
