@@ -175,3 +175,24 @@ def test_no_pressure_mode_for_a_demand_at_rest(name):
     # the first demanded motion that discharges through B does enter it
     d = Demand(-0.1, -0.2)                        # lowering theta: extending, B discharges
     assert any(c.step(s, d, 1e-3).mode == 1 for _ in range(20))
+
+
+@pytest.mark.parametrize("name", ["proposed", "improved"])
+def test_rest_hold_gives_a_feedback_reversal_its_pressure_mode(name):
+    """``pressure_mode.rest_hold``: once the demand has been at rest that long,
+    a reversal that only the feedback asks for (the standing robot's load
+    reversal) gets a pressure-mode cycle; with 0 (the bench files) it is left
+    to flow mode, as Fig. 5 has it.  Demand at rest at 0, the joint 0.05 rad
+    above it (the feedback lowers theta: extending, port B discharges) and the
+    poppet seated at A (port B open)."""
+    m = load_model()
+    s = Sensors(0.0, 0.0, 0.0, 0.5e6, 0.5e6, 0.05, 0.0)
+    modes = {}
+    for hold in (0.0, 0.05):
+        p = load_controller_params().replace(**{"pressure_mode.rest_hold": hold})
+        c = make_controller(name, m, p)
+        c.reset(0.0)
+        modes[hold] = [c.step(s, Demand(0.0), 1e-3).mode for _ in range(100)]
+    assert set(modes[0.0]) == {0}
+    first = modes[0.05].index(1)        # enters pressure mode once the hold has passed
+    assert 49 <= first <= 51

@@ -346,3 +346,20 @@ def test_20_step_hydraulic_walk_places_every_step():
     hips = HydraulicHips("proposed", seed=0, n_steps=20 * 960 + 4000)
     r = walk.run_walk(steps=20, hip_actuator=hips, seed=0)
     assert r.steps_completed == 20
+
+
+@pytest.mark.parametrize("hips", ["servo", pytest.param("proposed", marks=pytest.mark.xfail(
+    strict=True, reason="measured: hydraulic hips, the robot falls at 5.47 s (trunk_tilt)"))])
+def test_standing_after_a_short_walk(hips):
+    """Two steps, then 4 s standing (the default walk stands only 1.5 s after
+    its last step).  The servo hips stand.  With the hydraulic hips the robot
+    tips backward as one body (trunk tilt 36 deg at 5.47 s) while the hips
+    hold their demand to within a few degrees: the ankle strategy alone does
+    not recover it (docs/control.md, "The robot's hips"; issue 15).  Strict
+    xfail until the balance controller handles it."""
+    import dataclasses
+    from hydrobiped.robot import gait
+    params = dataclasses.replace(gait.GaitParams(), steps=2, end_time=4.0)
+    act = None if hips == "servo" else HydraulicHips(hips)
+    r = walk.run_walk(params=params, hip_actuator=act)
+    assert not r.fell, f"fell at {r.fall_time_s} s ({r.fall_cause})"

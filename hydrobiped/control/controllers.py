@@ -159,6 +159,12 @@ class PressureMode:
                                      "demand's, one pressure-mode cycle per demand reversal "
                                      "(Fig. 5); 0: the command velocity's, every reversal "
                                      "(robot, legacy)")
+    rest_hold: float = cq(0.0, "s", 0,
+                          doc="once the demanded piston speed has stayed within the direction "
+                              "band this long, the demand is at rest and the side is the "
+                              "command's: a reversal that only the feedback asks for (a load "
+                              "reversal of the standing robot) gets its pressure-mode cycle; "
+                              "0: never (bench)")
     predictor_substep: float = cq(2e-5, "s", 0, 1e-3, lo_open=True,
                                   doc="PFCV predictor sub-step")
 
@@ -330,22 +336,22 @@ CP_NAMES = (
     "lift_off", "predictor_substep", "leak_gain", "leak_at_measured",
     "load_compression_ff", "pm_opening", "switch_dp", "max_slew", "rate_gain",
     "switch_flow", "seat_anticipation", "expected_load_damping", "side_from_demand",
-    "rest_side",
+    "rest_side", "rest_hold",
 )
 (C_KIND, C_AC, C_AR, C_DISP_RPM, C_NLIM, C_RHO, C_CDAV, C_LX, C_KAR2, C_KAC2, C_VC0, C_VR0,
  C_STROKE, C_INERTIA, C_MGL, C_BJ, C_KP, C_KI, C_KF, C_TAU_HP, C_USE_LOAD, C_USE_TFF, C_SKP, C_SKD,
  C_TAU_W, C_CFF, C_U_IN, C_IN_SCALE, C_U_MIN, C_OUT_SCALE, C_VBAND, C_CGAIN,
  C_LIFT_ON, C_LIFT_OFF, C_PRED_H, C_LEAK_GAIN, C_LEAK_MEAS, C_LCFF,
  C_PM_OPEN, C_SWITCH_DP, C_SLEW, C_KD, C_Q_SWITCH, C_SEAT_ANT, C_IMP_LOAD,
- C_SIDE_DEMAND, C_REST_SIDE) = range(len(CP_NAMES))
+ C_SIDE_DEMAND, C_REST_SIDE, C_REST_CMD) = range(len(CP_NAMES))
 NCP = len(CP_NAMES)
 
 # CS: the controller's state
 CS_NAMES = ("integral", "force_lowpass", "force_lp_started", "direction", "velocity",
             "theta_prev", "rate_estimate", "force_ref_prev", "meter_in_opening", "mode",
-            "poppet_y", "poppet_yd", "n_prev", "demand_direction", "armed")
+            "poppet_y", "poppet_yd", "n_prev", "demand_direction", "armed", "demand_rest_time")
 (S_IE, S_F_LP, S_F_INIT, S_DIR, S_V, S_TH_PREV, S_W_EST, S_F_REF_PREV, S_U_IN_NOW, S_MODE,
- S_Y, S_YD, S_N_PREV, S_DDIR, S_ARMED) = range(len(CS_NAMES))
+ S_Y, S_YD, S_N_PREV, S_DDIR, S_ARMED, S_REST_T) = range(len(CS_NAMES))
 NCS = len(CS_NAMES)
 
 # kernel output: n_cmd, valve_1a, valve_1b, mode, y_pred, p_demand
@@ -509,7 +515,18 @@ def _demand_side(CP, CS, v_d):
 
 
 @njit(cache=True)
-def _select_mode(CP, CS, v_d, y):
+def _demand_at_rest(CP, CS, v_d, dt):
+    """Whether the demanded piston speed has stayed within the direction band
+    for ``rest_hold`` (never when it is 0)."""
+    if abs(v_d) > CP[C_VBAND]:
+        CS[S_REST_T] = 0.0
+    else:
+        CS[S_REST_T] += dt
+    return CP[C_REST_CMD] > 0.0 and CS[S_REST_T] >= CP[C_REST_CMD]
+
+
+@njit(cache=True)
+def _select_mode(CP, CS, v_d, y, dt):
     """Fig. 5: pressure mode from the moment the predicted poppet leaves open
     the port that the demanded motion must discharge through, until it seats
     that port; the side is latched meanwhile.  One mode cycle per demand
@@ -518,8 +535,8 @@ def _select_mode(CP, CS, v_d, y):
     ``rest_side`` (0: unknown, no pressure mode)."""
     if CS[S_MODE] == MODE_FLOW:
         side = _demand_side(CP, CS, v_d)
-        if CP[C_SIDE_DEMAND] < 0.5:     # legacy: the command's side, every reversal
-            side, CS[S_ARMED] = CS[S_DIR], 1.0
+        if CP[C_SIDE_DEMAND] < 0.5 or _demand_at_rest(CP, CS, v_d, dt):
+            side, CS[S_ARMED] = CS[S_DIR], 1.0  # the command's side (legacy; a demand at rest)
         if side != 0.0 and CS[S_ARMED] > 0.5 and _discharge_lift(CP, side, y) > CP[C_LIFT_ON]:
             CS[S_MODE] = MODE_PRESSURE
             CS[S_DIR] = side
@@ -599,7 +616,7 @@ def control_step(CP, CS, g, PP, pa, pb, pc, pr, th, th_d, om_d, al_d, tau_ff, dt
     direction = _choose_side(CP, CS, v)
     mode = MODE_FLOW
     if kind != KIND_FLOW:
-        mode = _select_mode(CP, CS, v_d, y)
+        mode = _select_mode(CP, CS, v_d, y, dt)
         direction = CS[S_DIR]
     q_in, q_out = _meter_flows(CP, direction, v)
     ua, ub, u_in = _valve_openings(CP, direction, q_in, q_out, mode == MODE_PRESSURE)
@@ -645,6 +662,7 @@ def controller_arrays(kind: int, model: Model, params: ControllerParams):
     CP[C_PM_OPEN], CP[C_SWITCH_DP] = pm.valve_opening, pm.switch_dp
     CP[C_SIDE_DEMAND] = 1.0 if pm.side_from_demand > 0.5 else 0.0
     CP[C_REST_SIDE] = float(np.sign(pm.rest_side))
+    CP[C_REST_CMD] = pm.rest_hold
     # what the fully open PFCV port passes to tank at the switching pressure
     CP[C_Q_SWITCH] = orifice_flow(P[K_POPPET_CD] * pfcv_area(P, P[K_POPPET_STROKE]), pm.switch_dp, P[K_OIL_DENSITY],
                                   P[K_VALVE_DP_CRITICAL])
