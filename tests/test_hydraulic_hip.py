@@ -363,3 +363,23 @@ def test_standing_after_a_short_walk(hips):
     act = None if hips == "servo" else HydraulicHips(hips)
     r = walk.run_walk(params=params, hip_actuator=act)
     assert not r.fell, f"fell at {r.fall_time_s} s ({r.fall_cause})"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("controller", [pytest.param("proposed", marks=pytest.mark.xfail(
+    strict=True, reason="measured: falls at 6.28 s (trunk_tilt); seeds 1, 2 at 5.81 / 5.77 s")),
+    "improved"])
+def test_20_step_walk_with_motor_lag_and_bulk_modulus_mismatch(controller):
+    """Issue 15 item 4: the plant's drive has the catalog's motor_lag (20 ms)
+    and its oil is 5 % stiffer than the controllers' model (the predictor and
+    the pressure mode keep the nominal file).  Measured, seed 0: the improved
+    hips walk the 20 steps (hip max error 11.2 / 12.5 deg; seeds 1, 2 also
+    walk), the proposed hips fall (scripts/robot_hip_causes.py has the
+    nominal figures)."""
+    base = load_model(robot_hip_model_path())
+    plant = base.replace(**{"effects.motor_lag": 0.02,
+                            "oil.bulk_modulus": base.oil.bulk_modulus * 1.05})
+    hips = HydraulicHips(controller, model=plant, controller_model=base)
+    r = walk.run_walk(steps=20, hip_actuator=hips, seed=0)
+    assert not r.fell, f"fell at {r.fall_time_s} s ({r.fall_cause})"
+    assert r.sim_time_s == pytest.approx(1.2 + 20 * 0.96 + 1.5, abs=2e-3)   # the whole plan
