@@ -37,11 +37,13 @@ from ``MjModel.from_xml_*``): compile every model before attaching.
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import mujoco
 import numpy as np
 
 from hydrobiped.hydraulics.circuit import NACC, NZ
+from hydrobiped.control.actuation import actuation_stats
 from hydrobiped.control.controllers import NCOUT
 from hydrobiped.joints.kernel import (F_CTL_DT, F_GEAR, F_HI, F_LO, F_MAXH, F_OFFSET, F_SIGN, F_SUB_DT,
                            F_TAU, I_ACT, I_DADR, I_HOLD, I_NCTL, I_QADR, LOG_COLUMNS, NJF,
@@ -244,6 +246,19 @@ class Attachment:
             raise KeyError(f"no hydraulic joint {name!r} (attached: {', '.join(self.names)})")
         L = self.LOG[self.names.index(name), :self.row]
         return {c: L[:, k].copy() for k, c in enumerate(LOG_COLUMNS)}
+
+    def actuation(self, name: str, window: tuple[float, float]) -> dict:
+        """What joint ``name`` asked of its drive over ``window`` (s), the
+        bench's five figures (:func:`hydrobiped.control.actuation.actuation_stats`):
+        pump reversals and completed PFCV switches per demand reversal, the
+        pressure-mode fraction, the fraction at the speed limit, the largest
+        command slew (rpm/s)."""
+        L = self.log(name)
+        j = self.joints[self.names.index(name)]
+        rows = SimpleNamespace(pump_speed_cmd=L["n_cmd"], theta_demand=L["theta_d"],
+                               poppet_y=L["y"], mode=L["mode"])
+        return actuation_stats(L["t"], rows, window, j.model.pfcv.stroke,
+                               j.controller.model.pump.speed_limit)
 
     # ------------------------------------------------------------- lifecycle
     def detach(self) -> None:

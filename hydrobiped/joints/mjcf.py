@@ -15,7 +15,7 @@ Keys (all optional): ``circuit`` (bundled model name or path), ``controller``
 ``radius`` m/rad and ``x0`` m; ``slider_crank`` with ``crank``, ``rod``,
 ``e`` m, ``phase_deg`` and ``x0`` m), ``range_deg=LO,HI`` (the lever's or
 slider-crank's working range), and dotted controller parameters in SI
-(``feedback.servo_kp=2000``).  Relative paths are taken from the current
+(``feedback.kp=15``).  Relative paths are taken from the current
 directory.
 """
 

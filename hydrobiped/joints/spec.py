@@ -46,10 +46,10 @@ class HydraulicJoint:
       ``"robot_hip"``), a path to a model TOML file, or a :class:`Model`;
     * ``controller``: ``"baseline"``, ``"proposed"`` or ``"improved"``;
       ``gains``: its parameter file (bundled name or path) or a
-      ``ControllerParams`` (default: ``controller_attach``, a stiff
-      torque-reference loop with an unlimited pump slew: see that file's
-      header; ``controller_robot`` is the realistic structure); ``overrides``: dotted SI values on top, e.g.
-      ``{"feedback.servo_kp": 2000.0}``; ``controller_model``: the
+      ``ControllerParams`` (default: ``controller_attach``, the bench's
+      structure on a 50,000 rpm/s drive, tuned for the example arm by
+      scripts/tune_attach.py: see that file's header); ``overrides``: dotted
+      SI values on top, e.g. ``{"feedback.kp": 15.0}``; ``controller_model``: the
       controller's own circuit model (default: the plant's);
     * ``linkage``: ``None`` for the circuit file's four-bar, or a
       :class:`~hydrobiped.hydraulics.linkage.LeverArm` / ``SliderCrank`` / ``FourBar``;
