@@ -16,13 +16,23 @@ the bench's (docs/control.md section 5) on the arm:
 * stay within 25 % of the nominal max error with a 10 ms motor lag in the plant
   (the catalog's motor_lag effect; the controller keeps the nominal model);
 * hold a constant demand without a limit cycle: error peak-to-peak <= 0.5 deg
-  over 4-8 s holding 0.2 rad on the arm, shoulder at 0 (added to the bench's
-  rule: the first search's best, direction band 0.5 mm/s, cycled there at
-  1.25 Hz, 6.95 deg peak-to-peak, cap chamber at the cavitation floor).
+  over 4-8 s holding 0.2 rad from rest at 0, on the arm (shoulder at 0) and on
+  a heavy link (10 kg at 0.3 m, ``LOADS``).  Added to the bench's rule: the
+  first search's best (direction band 0.5 mm/s) cycled on the arm at 1.25 Hz,
+  6.95 deg peak-to-peak, the cap chamber at the cavitation floor; the second's
+  (arm hold only) took the force damping down to 3.5 mm/s per kN and the
+  heavy link then cycled at 2.75 Hz, 47.6 deg peak-to-peak.  The other loads
+  (light link, a joint with no gravity load) stay independent checks.
 
     .venv/bin/python scripts/tune_attach.py search     # the grids below, one line each
     .venv/bin/python scripts/tune_attach.py check      # the shipped file (and the others)
     .venv/bin/python scripts/tune_attach.py loads      # the defaults on other loads
+
+The search selects among the sets that meet the rule 4 % inside each continuous
+limit (``ok_with_margin``: lag growth <= 1.20, damping >= 0.365, holds <= 0.48
+deg, speed limit <= 0.96 %; the counts exactly), so that the shipped set meets
+the targets with margin, not at the edge (the first search's best sat at a lag
+growth of 1.250).
 
 ``search``: stage 1, a grid over the outer loop and the valve law (kp x ki x kf x
 meter-out drop x direction band) at the robot's pressure mode; stage 2, a grid over the pressure mode (V0/K within
@@ -46,11 +56,13 @@ import numpy as np
 import hydrobiped
 from hydrobiped.control.controllers import load_controller_params
 from hydrobiped.control.experiments import overshoot_damping
+from hydrobiped.joints.spec import AttachError
 from hydrobiped.params import load_model, models_dir
 
 MIN_ZETA, LAG, LAG_GROWTH = 0.35, 0.01, 1.25
 MAX_PUMP_REV, MAX_PFCV_SW, MAX_AT_LIMIT = 2.0, 1.0, 0.01
 MAX_HOLD_PTP = 0.5            # deg: error peak-to-peak at a constant demand (no limit cycle)
+MARGIN = 0.96                 # the search keeps 4 % inside each continuous limit (below)
 SECONDS, SCORE_FROM = 6.0, 1.0
 STEPS = ((10.0, 2.0), (-10.0, 2.0))          # (from, step) deg
 SCALE = {"feedback.kp": 1.0, "feedback.ki": 1.0, "feedback.force_gain": 1e-6,
@@ -71,6 +83,19 @@ def _joint(p, controller: str, lag: float):
                                      controller=controller, gains=p)
 
 
+def _steps(m, d, seconds: float, before=None) -> bool:
+    """mj_step to ``seconds``; False if the joint left its linkage's working range
+    (the attachment's AttachError: a candidate that went unstable)."""
+    try:
+        while d.time < seconds:
+            if before is not None:
+                before(d)
+            mujoco.mj_step(m, d)
+    except AttachError:
+        return False
+    return True
+
+
 def example_run(p, controller: str = "proposed", lag: float = 0.0, seconds: float = SECONDS):
     """The example's demand on the arm: (max error deg, actuation figures, log)."""
     m = mujoco.MjModel.from_xml_path(str(ARM))
@@ -78,12 +103,12 @@ def example_run(p, controller: str = "proposed", lag: float = 0.0, seconds: floa
     shoulder = m.actuator("shoulder_servo").id
     with hydrobiped.attach(m, {"elbow": _joint(p, controller, lag)}) as hyd:
         hyd.demand["elbow"] = lambda t: 0.3 * math.sin(math.pi * t)
-        while d.time < seconds:
-            d.ctrl[shoulder] = 0.4 * math.sin(0.5 * math.pi * d.time)
-            mujoco.mj_step(m, d)
+        ok = _steps(m, d, seconds,
+                    lambda d: d.ctrl.__setitem__(shoulder, 0.4 * math.sin(0.5 * math.pi * d.time)))
     L = hyd.log("elbow")
     err = np.abs(L["theta_d"] - L["theta"])[L["t"] >= SCORE_FROM]
-    return math.degrees(float(err.max())), hyd.actuation("elbow", (SCORE_FROM, seconds)), L
+    err = math.degrees(float(err.max())) if ok else math.inf
+    return err, hyd.actuation("elbow", (SCORE_FROM, seconds)), L
 
 
 def step_zeta(p, controller: str = "proposed", lag: float = 0.0, hold: float = 1.5,
@@ -97,8 +122,8 @@ def step_zeta(p, controller: str = "proposed", lag: float = 0.0, hold: float = 1
         d.qpos[m.joint("elbow").qposadr[0]] = a0
         with hydrobiped.attach(m, {"elbow": _joint(p, controller, lag)}) as hyd:
             hyd.demand["elbow"] = lambda t: ((a0 if t < hold else a1), 0.0, 0.0)
-            while d.time < hold + after:
-                mujoco.mj_step(m, d)
+            if not _steps(m, d, hold + after):
+                return 0.0
         L = hyd.log("elbow")
         rise = (np.degrees(L["theta"][L["t"] >= hold]) - th0) / dth
         over = max(float(np.max(rise)) - 1.0, 0.0)
@@ -111,6 +136,7 @@ def evaluate(p, controller: str = "proposed") -> dict:
     """The rule's figures of one parameter set."""
     err, act, _ = example_run(p, controller)
     hold = hold_figures(ARM_J, p, controller=controller)
+    hold_heavy = hold_figures(LOADS[HEAVY], p, controller=controller)
     err_lag, _, _ = example_run(p, controller, lag=LAG)
     o = {"err": round(err, 3), "err_lag": round(err_lag, 3),
          "growth": round(err_lag / err, 3),
@@ -121,15 +147,23 @@ def evaluate(p, controller: str = "proposed") -> dict:
          "at_limit": round(act["speed_limit_fraction"], 4),
          "pm_frac": round(act["pressure_mode_fraction"], 3),
          "max_slew": round(act["max_cmd_slew_rpm_per_s"]),
-         "hold_ptp": hold["err_ptp_deg"]}
-    o["ok"] = bool(min(o["zeta"], o["zeta_lag"]) >= MIN_ZETA and err_lag <= LAG_GROWTH * err
-                   and o["pump_rev"] <= MAX_PUMP_REV and o["pfcv_sw"] <= MAX_PFCV_SW
-                   and o["at_limit"] <= MAX_AT_LIMIT and o["hold_ptp"] <= MAX_HOLD_PTP)
+         "hold_ptp": hold["err_ptp_deg"], "hold_ptp_heavy": hold_heavy["err_ptp_deg"]}
+    o["ok"] = meets(o)
+    o["ok_with_margin"] = meets(o, MARGIN)
     return o
 
 
+def meets(o: dict, margin: float = 1.0) -> bool:
+    """The rule's limits; ``margin`` < 1 keeps that far inside each continuous one."""
+    return bool(min(o["zeta"], o["zeta_lag"]) >= MIN_ZETA / margin
+                and o["err_lag"] <= LAG_GROWTH * margin * o["err"]
+                and o["pump_rev"] <= MAX_PUMP_REV and o["pfcv_sw"] <= MAX_PFCV_SW
+                and o["at_limit"] <= MAX_AT_LIMIT * margin
+                and max(o["hold_ptp"], o["hold_ptp_heavy"]) <= MAX_HOLD_PTP * margin)
+
+
 def _best(rows):
-    ok = [r for r in rows if r[1]["ok"]]
+    ok = [r for r in rows if r[1]["ok_with_margin"]]
     return min(ok, key=lambda r: r[1]["err"]) if ok else None
 
 
@@ -177,7 +211,7 @@ def _compass(start: dict, score0: float, halvings: int = 1) -> list:
                     o = evaluate(params(v))
                     rows.append((v, o))
                     print(json.dumps({"stage": "compass", **v, **o}), flush=True)
-                    if o["ok"] and o["err"] < score:
+                    if o["ok_with_margin"] and o["err"] < score:
                         best, score, improved = v, o["err"], True
         steps = {k: f ** 0.5 for k, f in steps.items()}
     return rows
@@ -214,7 +248,8 @@ def link_xml(mass: float, com: float, axis: str = "0 -1 0") -> str:
   <actuator><motor joint="j" gear="1"/></actuator></mujoco>"""
 
 
-LOADS = {"heavy: 10 kg at 0.3 m": link_xml(10.0, 0.3),
+HEAVY = "heavy: 10 kg at 0.3 m"
+LOADS = {HEAVY: link_xml(10.0, 0.3),
          "light: 1 kg at 0.1 m": link_xml(1.0, 0.1),
          "no gravity load: vertical axis, 3 kg at 0.22 m": link_xml(3.0, 0.22, "0 0 1")}
 ARM_J = ARM.read_text().replace('name="elbow"', 'name="j"', 1).replace('joint="elbow"', 'joint="j"')
@@ -229,8 +264,10 @@ def hold_figures(xml: str, p=None, hold: float = 0.2, seconds: float = 8.0,
     d = mujoco.MjData(m)
     with hydrobiped.attach(m, {"j": _joint(p or params(), controller, 0.0)}) as hyd:
         hyd.demand["j"] = hold
-        while d.time < seconds:
-            mujoco.mj_step(m, d)
+        if not _steps(m, d, seconds):
+            return {"err_mean_deg": math.inf, "err_ptp_deg": math.inf, "err_peak_hz": math.nan,
+                    "pump_reversals_per_s": math.inf, "at_cavitation_floor": math.nan,
+                    "n_cmd_ptp_rpm": math.inf, "left_working_range": True}
     L = hyd.log("j")
     sel = (L["t"] >= window[0]) & (L["t"] <= window[1])
     e = np.degrees(L["theta_d"] - L["theta"])[sel]
@@ -247,11 +284,30 @@ def hold_figures(xml: str, p=None, hold: float = 0.2, seconds: float = 8.0,
             "n_cmd_ptp_rpm": round(float(np.ptp(n)), 1)}
 
 
+def sine_figures(xml: str, p=None, seconds: float = SECONDS, controller: str = "proposed"):
+    """The example's elbow demand, 0.3 sin(pi t) rad, on joint 'j' of ``xml``:
+    max error (deg, from 1 s) and the actuation figures."""
+    m = mujoco.MjModel.from_xml_string(xml)
+    d = mujoco.MjData(m)
+    with hydrobiped.attach(m, {"j": _joint(p or params(), controller, 0.0)}) as hyd:
+        hyd.demand["j"] = lambda t: 0.3 * math.sin(math.pi * t)
+        ok = _steps(m, d, seconds)
+    L = hyd.log("j")
+    err = np.abs(L["theta_d"] - L["theta"])[L["t"] >= SCORE_FROM]
+    err = math.degrees(float(err.max())) if ok else math.inf
+    return err, hyd.actuation("j", (SCORE_FROM, seconds))
+
+
 def loads() -> None:
     """The shipped defaults on the example's demand and at a constant demand, per load."""
     p = params()
     for name, xml in LOADS.items():
-        print(json.dumps({"load": name, **hold_figures(xml, p)}), flush=True)
+        err, act = sine_figures(xml, p)
+        print(json.dumps({"load": name, "sine_max_err_deg": round(err, 3),
+                          "pump_rev": round(act["pump_reversals_per_demand_reversal"], 2),
+                          "pfcv_sw": round(act["pfcv_switches_per_demand_reversal"], 2),
+                          "at_limit": round(act["speed_limit_fraction"], 4),
+                          **hold_figures(xml, p)}), flush=True)
     print(json.dumps({"load": "the example arm (hold 0.2 rad)", **hold_figures(ARM_J, p)}),
           flush=True)
 

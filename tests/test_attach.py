@@ -6,6 +6,7 @@ Python reference path (SensorModel.read, controller.step, Circuit.step) for
 the compiled kernel, and solo runs for two models in one process.
 """
 
+import importlib.util
 import io
 import math
 import runpy
@@ -23,6 +24,7 @@ from hydrobiped.hydraulics.circuit import MECH_PRESCRIBED, Circuit
 from hydrobiped.control.controllers import Demand, load_controller_params, make_controller
 from hydrobiped.hydraulics.linkage import FourBar, LeverArm, SliderCrank
 from hydrobiped.joints.mjcf import declared_joints
+from hydrobiped.joints.spec import DEFAULT_CONTROLLER_FILE
 from hydrobiped.params import load_model, models_dir
 from hydrobiped.hydraulics.sensors import SensorModel
 
@@ -66,7 +68,11 @@ def test_example_script_tracks(monkeypatch):
         runpy.run_path(str(ROOT / "scripts" / "example_attach.py"), run_name="__main__")
     text = out.getvalue()
     max_err = float(text.split("max error ")[1].split(" deg")[0])
-    assert max_err < 0.5, text        # measured 0.16 deg (0.3 rad = 17 deg amplitude)
+    assert max_err < 3.3, text        # measured 2.64 deg (0.3 rad = 17 deg amplitude; the
+    #                                   former stiff unlimited-slew loop: 0.16, see below)
+    pump_rev = float(text.split("pump reversals ")[1].split(",")[0])
+    pfcv_sw = float(text.split("PFCV switches ")[1].split(" ")[0])
+    assert pump_rev <= 2.0 and pfcv_sw <= 1.0, text     # measured 1.00 / 1.00
     assert mujoco.get_mjcb_control() is None
 
 
@@ -81,8 +87,13 @@ def test_declared_in_mjcf_and_tracking():
                       "theta", "theta_d", "tau"}
     late = L["t"] > 1.0
     assert np.ptp(L["theta"][late]) > 0.5                    # it really moves
-    assert np.abs(L["theta_d"] - L["theta"])[late].max() < math.radians(0.5)
+    assert np.abs(L["theta_d"] - L["theta"])[late].max() < math.radians(3.3)   # measured 2.64 deg
     assert np.any(L["mode"] == 1)                            # the PFCV switches, pressure mode used
+    act = hyd.actuation("elbow", (1.0, 3.0))
+    assert act["pump_reversals_per_demand_reversal"] <= 2.0, act               # measured 1.0
+    assert act["pfcv_switches_per_demand_reversal"] <= 1.0, act                # measured 1.0
+    assert act["speed_limit_fraction"] <= 0.01, act                            # measured 0
+    assert act["max_cmd_slew_rpm_per_s"] <= 50000.0 * (1 + 1e-6), act         # the drive's limit
 
 
 @pytest.mark.parametrize("sign, offset, gear", [(1.0, 0.0, 1.0), (-1.0, 0.2, 2.5)])
@@ -95,7 +106,8 @@ def test_torque_is_force_times_lever_arm(sign, offset, gear):
     with hydrobiped.attach(m, {"j": spec}) as hyd:
         d = mujoco.MjData(m)
         d.qpos[0] = hold
-        _run(m, hyd, 2.0, demand=hold, d=d)
+        _run(m, hyd, 3.0, demand=hold, d=d)     # 3 s: the integrator takes up the start's sag
+        #                                         (measured 0.038 / 0.004 deg off at 3 s)
     L = hyd.log("j")
     model = load_model(models_dir() / "robot_hip.toml")
     fb = FourBar(model.linkage)
@@ -213,16 +225,23 @@ def test_forward_between_steps_changes_nothing():
     np.testing.assert_array_equal(logs[0], logs[1][:-1])
 
 
+def _sine_on_pendulum(timestep):
+    m = _pendulum(timestep=timestep)
+    with hydrobiped.attach(m, {"j": hydrobiped.HydraulicJoint(circuit="robot_hip")}) as hyd:
+        _run(m, hyd, 3.0, demand=lambda t: 0.2 * math.sin(math.pi * t))
+    L = hyd.log("j")
+    return L, math.degrees(np.abs(L["theta_d"] - L["theta"])[L["t"] > 1.0].max())
+
+
 @pytest.mark.parametrize("timestep", [0.0005, 0.002])
 def test_timestep_other_than_control_period(timestep):
     """h = T/2 (controller every 2nd step, command held) and h = 2T (two
-    controller periods per step): still tracks, torque identity holds."""
-    m = _pendulum(timestep=timestep)
-    with hydrobiped.attach(m, {"j": hydrobiped.HydraulicJoint(circuit="robot_hip")}) as hyd:
-        _run(m, hyd, 1.5, demand=0.3)
-    L = hyd.log("j")
-    assert L["t"].size == int(round(1.5 / timestep))
-    assert abs(L["theta"][-1] - 0.3) < math.radians(0.2)
+    controller periods per step): tracks like h = T (the reference: measured
+    3.20 / 3.08 deg against 3.16 deg max error), torque identity holds."""
+    L, err = _sine_on_pendulum(timestep)
+    _, ref = _sine_on_pendulum(0.001)
+    assert L["t"].size == int(round(3.0 / timestep))
+    assert err < 4.0 and abs(err - ref) < 0.3, (err, ref)
     np.testing.assert_allclose(L["tau"], L["force"] * L["dxdtheta"], rtol=1e-12)
 
 
@@ -365,3 +384,100 @@ def test_reset_after_time_goes_back_and_tuple_demand():
     with pytest.raises(KeyError, match="no hydraulic joint 'k'"):
         hyd.demand["k"] = 0.0
 
+
+
+# ------------------------------------------------- the default gains (issue 11)
+
+def _tuning():
+    """scripts/tune_attach.py as a module: the tuning rule's figures and its loads."""
+    spec = importlib.util.spec_from_file_location("tune_attach", ROOT / "scripts" / "tune_attach.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_default_gains_are_a_realistic_drive():
+    """attach's defaults: the bench's structure on a slew-limited drive; no torque
+    servo, no stiff force loop, the paper's mode selection (docs/api.md, Gains)."""
+    p = load_controller_params(models_dir() / f"{DEFAULT_CONTROLLER_FILE}.toml")
+    fb, pm = p.feedback, p.pressure_mode
+    assert fb.servo_kp == 0.0 and fb.servo_kd == 0.0 and fb.torque_feedforward == 0.0
+    assert fb.rate_gain == 0.0 and fb.compression_ff == 0.0 and fb.force_highpass == 0.0
+    assert 0.0 < fb.force_gain <= 2e-4        # <= 200 mm/s per kN (the former loop: 2000)
+    assert p.drive.max_slew == 50000.0
+    assert pm.side_from_demand == 1.0 and pm.valve_opening > 0.0 and pm.switch_dp > 0.0
+    assert pm.rest_side == 0.0 and p.own == ()
+
+
+def test_defaults_meet_the_tuning_rule_on_the_example():
+    """The shipped file under scripts/tune_attach.py's rule (docs/api.md, Gains):
+    damping, growth with a 10 ms motor lag, actuation (pump reversals, PFCV
+    switches per demand reversal, speed-limit fraction, max slew) and quiet holds."""
+    T = _tuning()
+    o = T.evaluate(T.params())
+    assert o["err"] < 3.5, o                              # measured 2.83 deg (1-6 s)
+    assert min(o["zeta"], o["zeta_lag"]) >= 0.35, o
+    assert o["err_lag"] <= 1.25 * o["err"], o
+    assert o["pump_rev"] <= 2.0 and o["pfcv_sw"] <= 1.0, o     # counts per demand reversal
+    assert o["at_limit"] <= 0.01, o
+    assert o["max_slew"] <= 50000.0 * (1 + 1e-6), o
+    assert max(o["hold_ptp"], o["hold_ptp_heavy"]) <= 0.5, o
+
+
+@pytest.mark.xfail(strict=True, reason="the former stiff, unlimited-slew loop tracked the example "
+                   "within 0.16 deg; a 50,000 rpm/s drive with the bench's structure: "
+                   "2.83 deg, the PFCV transit at the lower reversal (docs/api.md)")
+def test_example_tracks_within_half_a_degree():
+    T = _tuning()
+    err, _, _ = T.example_run(T.params())
+    assert err < 0.5, err
+
+
+# the defaults on other loads (scripts/tune_attach.py loads): the heavy link's hold
+# is in the tuning rule; the light link and the joint without gravity load are not
+
+def test_defaults_on_a_joint_without_gravity_load():
+    """A vertical hinge (no gravity torque, 3 kg at 0.22 m): tracks the example's
+    sine within the actuation limits and holds a constant demand without a limit
+    cycle (measured: 2.28 deg; 1.0 / 1.0 per reversal; hold 0.059 deg p-p at 12-16 s,
+    no pump reversal, no chamber at the cavitation floor)."""
+    T = _tuning()
+    xml = T.LOADS["no gravity load: vertical axis, 3 kg at 0.22 m"]
+    err, act = T.sine_figures(xml)
+    assert err < 2.9, (err, act)
+    assert act["pump_reversals_per_demand_reversal"] <= 2.0, act
+    assert act["pfcv_switches_per_demand_reversal"] <= 1.0, act
+    assert act["speed_limit_fraction"] <= 0.01, act
+    hold = T.hold_figures(xml, seconds=16.0, window=(12.0, 16.0))
+    assert hold["err_ptp_deg"] < 0.3 and hold["at_cavitation_floor"] == 0.0, hold
+    assert hold["pump_reversals_per_s"] <= 0.5, hold
+
+
+def test_defaults_on_a_heavy_and_a_light_link_track():
+    """10 kg at 0.3 m holds (measured 0.076 deg p-p, part of the rule); 1 kg at
+    0.1 m tracks the example's sine (measured 1.81 deg, 1.0 / 1.0 per reversal)."""
+    T = _tuning()
+    hold = T.hold_figures(T.LOADS["heavy: 10 kg at 0.3 m"])
+    assert hold["err_ptp_deg"] < 0.5 and hold["at_cavitation_floor"] == 0.0, hold
+    err, act = T.sine_figures(T.LOADS["light: 1 kg at 0.1 m"])
+    assert err < 2.3, (err, act)
+    assert act["pump_reversals_per_demand_reversal"] <= 2.0, act
+    assert act["pfcv_switches_per_demand_reversal"] <= 1.0, act
+
+
+@pytest.mark.xfail(strict=True, reason="measured 15.6 deg max error and 2.8 pump reversals per "
+                   "demand reversal: the defaults, tuned on the 3 kg arm, are too slow for a "
+                   "10 kg link on a 17 deg 0.5 Hz sine (docs/api.md, Gains)")
+def test_heavy_link_tracks_the_example_sine_within_the_actuation_limits():
+    T = _tuning()
+    err, act = T.sine_figures(T.LOADS["heavy: 10 kg at 0.3 m"])
+    assert err < 5.0 and act["pump_reversals_per_demand_reversal"] <= 2.0, (err, act)
+
+
+@pytest.mark.xfail(strict=True, reason="limit cycle: a 1 kg, 0.1 m link holding 0.2 rad cycles "
+                   "at 0.5 Hz, 5.5 deg peak-to-peak, one pump reversal per second (chambers "
+                   "above the cavitation floor; docs/api.md, Gains)")
+def test_light_link_holds_without_a_limit_cycle():
+    T = _tuning()
+    hold = T.hold_figures(T.LOADS["light: 1 kg at 0.1 m"], seconds=16.0, window=(12.0, 16.0))
+    assert hold["err_ptp_deg"] < 0.5, hold
