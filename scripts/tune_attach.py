@@ -25,6 +25,7 @@ the bench's (docs/control.md section 5) on the arm:
   (light link, a joint with no gravity load) stay independent checks.
 
     .venv/bin/python scripts/tune_attach.py search     # the grids below, one line each
+    .venv/bin/python scripts/tune_attach.py search baseline   # its own tables ([own.baseline.*])
     .venv/bin/python scripts/tune_attach.py check      # the shipped file (and the others)
     .venv/bin/python scripts/tune_attach.py loads      # the defaults on other loads
 
@@ -73,7 +74,12 @@ ARM = models_dir() / "hydraulic_arm.xml"
 
 def params(values: dict | None = None, gains: str = "controller_attach"):
     p = load_controller_params(models_dir() / f"{gains}.toml")
-    return p.replace(**{k: v * SCALE[k] for k, v in (values or {}).items()})
+    return p.replace(**{k: v * SCALE[_unowned(k)] for k, v in (values or {}).items()})
+
+
+def _unowned(key: str) -> str:
+    """"baseline.feedback.kp" (a controller's own key) -> "feedback.kp"."""
+    return key.split(".", 1)[1] if key.count(".") == 2 else key
 
 
 def _joint(p, controller: str, lag: float):
@@ -167,11 +173,11 @@ def _best(rows):
     return min(ok, key=lambda r: r[1]["err"]) if ok else None
 
 
-def _grid(stage: str, base: dict, grid: dict) -> list:
+def _grid(stage: str, base: dict, grid: dict, controller: str = "proposed") -> list:
     rows = []
     for combo in itertools.product(*grid.values()):
         values = {**base, **dict(zip(grid, combo))}
-        o = evaluate(params(values))
+        o = evaluate(params(values), controller)
         rows.append((values, o))
         print(json.dumps({"stage": stage, **values, **o}), flush=True)
     return rows
@@ -191,10 +197,11 @@ COMPASS = {"feedback.kp": 1.15, "feedback.ki": 1.6, "feedback.force_gain": 1.3,
            "pressure_mode.switch_dp": 1.5}
 
 
-def _compass(start: dict, score0: float, halvings: int = 1) -> list:
+def _compass(start: dict, score0: float, controller: str = "proposed", prefix: str = "",
+             halvings: int = 1) -> list:
     rows, best, score = [], dict(start), score0
     seen = {json.dumps(start, sort_keys=True)}
-    steps = dict(COMPASS)
+    steps = {prefix + k: f for k, f in COMPASS.items() if prefix + k in start}
     for _ in range(halvings + 1):
         improved = True
         while improved:
@@ -203,12 +210,12 @@ def _compass(start: dict, score0: float, halvings: int = 1) -> list:
                 for g in (f, 1.0 / f):
                     v = dict(best)
                     v[key] = round(best[key] * g, 4)
-                    if key == "pressure_mode.v0_over_k":
+                    if _unowned(key) == "pressure_mode.v0_over_k":
                         v[key] = min(max(v[key], V0K_RANGE[0]), V0K_RANGE[1])
                     if v == best or json.dumps(v, sort_keys=True) in seen:
                         continue
                     seen.add(json.dumps(v, sort_keys=True))
-                    o = evaluate(params(v))
+                    o = evaluate(params(v), controller)
                     rows.append((v, o))
                     print(json.dumps({"stage": "compass", **v, **o}), flush=True)
                     if o["ok_with_margin"] and o["err"] < score:
@@ -217,7 +224,9 @@ def _compass(start: dict, score0: float, halvings: int = 1) -> list:
     return rows
 
 
-def search() -> None:
+def search(controller: str = "proposed") -> None:
+    if controller == "baseline":
+        return search_own("baseline")
     rows = _grid("outer loop", ROBOT_PRESSURE_MODE, STAGE1)
     best = _best(rows)
     if best is None:
@@ -226,6 +235,20 @@ def search() -> None:
     rows += _grid("pressure mode", best[0], STAGE2)
     best = _best(rows)
     rows += _compass(best[0], best[1]["err"])
+    best = _best(rows)
+    print(json.dumps({"result": "best", **best[0], **best[1]}))
+
+
+def search_own(controller: str) -> None:
+    """A controller's own outer loop and valve law ([own.CONTROLLER.feedback],
+    [own.CONTROLLER.valves]): stage 1's grid and the compass, on its own error."""
+    prefix = f"{controller}."
+    rows = _grid("outer loop", {}, {prefix + k: v for k, v in STAGE1.items()}, controller)
+    best = _best(rows)
+    if best is None:
+        print(json.dumps({"result": "no set of stage 1 meets the rule"}))
+        return
+    rows += _compass(best[0], best[1]["err"], controller, prefix)
     best = _best(rows)
     print(json.dumps({"result": "best", **best[0], **best[1]}))
 
@@ -313,4 +336,5 @@ def loads() -> None:
 
 
 if __name__ == "__main__":
-    {"search": search, "check": check, "loads": loads}[sys.argv[1] if len(sys.argv) > 1 else "check"]()
+    {"search": search, "check": check, "loads": loads}[sys.argv[1] if len(sys.argv) > 1 else "check"](
+        *sys.argv[2:])

@@ -399,23 +399,27 @@ def _tuning():
 def test_default_gains_are_a_realistic_drive():
     """attach's defaults: the bench's structure on a slew-limited drive; no torque
     servo, no stiff force loop, the paper's mode selection (docs/api.md, Gains)."""
-    p = load_controller_params(models_dir() / f"{DEFAULT_CONTROLLER_FILE}.toml")
-    fb, pm = p.feedback, p.pressure_mode
-    assert fb.servo_kp == 0.0 and fb.servo_kd == 0.0 and fb.torque_feedforward == 0.0
-    assert fb.rate_gain == 0.0 and fb.compression_ff == 0.0 and fb.force_highpass == 0.0
-    assert 0.0 < fb.force_gain <= 2e-4        # <= 200 mm/s per kN (the former loop: 2000)
-    assert p.drive.max_slew == 50000.0
-    assert pm.side_from_demand == 1.0 and pm.valve_opening > 0.0 and pm.switch_dp > 0.0
-    assert pm.rest_side == 0.0 and p.own == ()
+    shipped = load_controller_params(models_dir() / f"{DEFAULT_CONTROLLER_FILE}.toml")
+    for name in ("baseline", "proposed", "improved"):
+        p = shipped.for_controller(name)
+        fb, pm = p.feedback, p.pressure_mode
+        assert fb.servo_kp == 0.0 and fb.servo_kd == 0.0 and fb.torque_feedforward == 0.0
+        assert fb.rate_gain == 0.0 and fb.compression_ff == 0.0 and fb.force_highpass == 0.0
+        assert 0.0 < fb.force_gain <= 2e-4    # <= 200 mm/s per kN (the former loop: 2000)
+        assert p.drive.max_slew == 50000.0
+        assert pm.side_from_demand == 1.0 and pm.valve_opening > 0.0 and pm.switch_dp > 0.0
+        assert pm.rest_side == 0.0
 
 
-def test_defaults_meet_the_tuning_rule_on_the_example():
+@pytest.mark.parametrize("controller, max_err", [("proposed", 3.5),    # measured 2.83 deg
+                                                 ("baseline", 6.5)])   # measured 5.35 deg
+def test_defaults_meet_the_tuning_rule_on_the_example(controller, max_err):
     """The shipped file under scripts/tune_attach.py's rule (docs/api.md, Gains):
     damping, growth with a 10 ms motor lag, actuation (pump reversals, PFCV
     switches per demand reversal, speed-limit fraction, max slew) and quiet holds."""
     T = _tuning()
-    o = T.evaluate(T.params())
-    assert o["err"] < 3.5, o                              # measured 2.83 deg (1-6 s)
+    o = T.evaluate(T.params(), controller)
+    assert o["err"] < max_err, o                          # max error on 1-6 s
     assert min(o["zeta"], o["zeta_lag"]) >= 0.35, o
     assert o["err_lag"] <= 1.25 * o["err"], o
     assert o["pump_rev"] <= 2.0 and o["pfcv_sw"] <= 1.0, o     # counts per demand reversal
