@@ -335,6 +335,20 @@ def loads() -> None:
           flush=True)
 
 
+def main() -> None:
+    import argparse
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("command", nargs="?", default="check", choices=("search", "check", "loads"),
+                    help="search: the tuning grids; check: the shipped file (default); "
+                         "loads: the defaults on other loads")
+    ap.add_argument("which", nargs="?", choices=("baseline",),
+                    help="with search: tune the baseline's own tables")
+    a = ap.parse_args()
+    if a.which and a.command != "search":
+        ap.error(f"'{a.which}' goes with 'search' only")
+    {"search": search, "check": check, "loads": loads}[a.command](*([a.which] if a.which else []))
+
+
 if __name__ == "__main__":
-    {"search": search, "check": check, "loads": loads}[sys.argv[1] if len(sys.argv) > 1 else "check"](
-        *sys.argv[2:])
+    main()
