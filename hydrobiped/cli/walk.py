@@ -249,6 +249,18 @@ def build_runlog(res, hips_obj, summary: dict, meta: dict, window_start: float):
 
 def run(args) -> int:
     rec_path = _check(args)
+    if rec_path is None:
+        return _run(args, None, None)
+    from hydrobiped.params import models_dir
+    from hydrobiped.record.background import BackgroundRecorder
+    # the recorder's helper process imports rerun while the walk runs (issue
+    # 16); started first, before Pinocchio is imported (the scene is
+    # robot.model.SCENE_PATH, tested)
+    with BackgroundRecorder(mjcf=models_dir() / "scene.xml") as bg:
+        return _run(args, rec_path, bg)
+
+
+def _run(args, rec_path, bg) -> int:
     from hydrobiped.robot import walk as wk
     from hydrobiped.robot.hydraulic_hip import (HydraulicHips, load_robot_controller_params,
                                 robot_hip_model_path)
@@ -271,8 +283,6 @@ def run(args) -> int:
     def progress(frac):
         prog.update(100.0 * frac)
 
-    if rec_path is not None:
-        from hydrobiped.record import recording  # noqa: F401  (import rerun before the run, not after)
     res = wk.run_walk(steps=args.steps, step_length=args.step_length,
                       step_time=args.step_time, hip_actuator=hips, seed=args.seed,
                       progress=progress, pushes=args.push,
@@ -286,7 +296,6 @@ def run(args) -> int:
     if rec_path is not None:
         from hydrobiped import __version__
         from hydrobiped.errors import defer_sigint
-        from hydrobiped.record.recording import record_run
         meta = {"command_line": " ".join(getattr(args, "argv", [])) or "hydrobiped walk",
                 "controller": summary["controller"], "seed": args.seed,
                 "package_version": __version__,
@@ -296,7 +305,7 @@ def run(args) -> int:
                 "interrupted": interrupted}
         runlog = build_runlog(res, hips, summary, meta, _score_start(res))
         with defer_sigint():
-            info = record_run(runlog, rec_path)
+            info = bg.write(runlog, rec_path)
         rec_info = {"path": str(rec_path), "bytes": int(info.get("bytes", 0))}
     if args.json:      # the same with and without a recording: its size goes to stderr
         print_json(summary)

@@ -1,0 +1,103 @@
+"""The recording written by a helper process (record/background.py, issue 16)
+is the recording written in-process: same entities, rows and values, same
+read-back; its errors reach the caller; it leaves no process or file behind."""
+import os
+import signal
+
+import numpy as np
+import pytest
+
+from hydrobiped.errors import UserError
+from hydrobiped.record import recording as R
+from hydrobiped.record import review as RV
+from hydrobiped.record.background import BackgroundRecorder
+
+from test_recording import bench_log, walk_log
+
+
+def _chunks(path):
+    """{(entity, static): [record batch as python rows]} of a file (meta/info,
+    overview and status texts carry no run data and are compared as texts)."""
+    from rerun.chunk import RrdReader
+    out = {}
+    for ch in RrdReader(path).stream():
+        key = (ch.entity_path.lstrip("/"), bool(ch.is_static))
+        rb = ch.to_record_batch()
+        cols = {n: rb.column(n).to_pylist() for n in rb.schema.names
+                if not n.startswith("rerun.") and n not in ("row_id", "rerun.controls.RowId")
+                and "RowId" not in n and "log_time" not in n and "log_tick" not in n}
+        out.setdefault(key, []).append(cols)
+    return out
+
+
+@pytest.mark.parametrize("kind", ["bench", "walk"])
+def test_background_file_equals_in_process_file(tmp_path, kind):
+    log = bench_log(duration=0.5) if kind == "bench" else walk_log(tmp_path, duration=0.5)
+    mjcf = None if kind == "bench" else log.robot["mjcf"]
+    a = R.record_run(log, tmp_path / "in_process.rrd")
+    with BackgroundRecorder(mjcf=mjcf) as bg:
+        b = bg.write(log, tmp_path / "helper.rrd")
+    assert b["path"] == str(tmp_path / "helper.rrd") and b["bytes"] > 0
+    ca, cb = _chunks(a["path"]), _chunks(b["path"])
+    assert ca.keys() == cb.keys()
+    for key in ca:
+        assert repr(ca[key]) == repr(cb[key]), key          # repr: NaN equals NaN
+    ra, rb = RV.read_recording(a["path"]), RV.read_recording(b["path"])
+    np.testing.assert_array_equal(ra.t, rb.t)
+    for name, j in ra.joints.items():
+        for f in j.__dataclass_fields__:
+            np.testing.assert_array_equal(getattr(j, f), getattr(rb.joints[name], f))
+    assert ra.meta == rb.meta and ra.summary == rb.summary
+    assert sorted(p.name for p in tmp_path.iterdir() if p.suffix == ".rrd") == \
+        ["helper.rrd", "in_process.rrd"]                  # no temporary file left
+
+
+def test_helper_error_reaches_the_caller_and_no_file(tmp_path):
+    log = walk_log(tmp_path, duration=0.2)
+    log.robot["mjcf"] = str(tmp_path / "missing.xml")
+    with BackgroundRecorder() as bg:
+        with pytest.raises(UserError, match="cannot load MJCF"):
+            bg.write(log, tmp_path / "x.rrd")
+    assert not any(p.name.endswith((".rrd", ".tmp")) for p in tmp_path.iterdir())
+    assert not bg._proc.is_alive()
+
+
+def test_unused_helper_exits_and_writes_nothing(tmp_path):
+    bg = BackgroundRecorder()
+    pid = bg._proc.pid
+    bg.close()
+    # 0: stopped by its SIGTERM handler (warm-up files removed); -SIGTERM:
+    # stopped before it installed the handler, i.e. before it made any file
+    assert not bg._proc.is_alive() and bg._proc.exitcode in (0, -signal.SIGTERM)
+    with pytest.raises(ProcessLookupError):
+        os.kill(pid, 0)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_helper_ignores_ctrl_c(tmp_path):
+    """Ctrl-C goes to the whole process group; the caller records the
+    interrupted run, so the helper must survive it."""
+    with BackgroundRecorder() as bg:
+        os.kill(bg._proc.pid, signal.SIGINT)
+        out = bg.write(bench_log(duration=0.2), tmp_path / "b.rrd")
+    assert out["bytes"] > 0
+    assert RV.summarize_recording(out["path"])["recording_status"] == "complete"
+
+
+def test_one_recording_per_helper(tmp_path):
+    with BackgroundRecorder() as bg:
+        bg.write(bench_log(duration=0.1), tmp_path / "a.rrd")
+        with pytest.raises(RuntimeError, match="one recording"):
+            bg.write(bench_log(duration=0.1), tmp_path / "b.rrd")
+
+
+def test_walk_command_gives_the_helper_the_walk_scene():
+    """cli/walk.py names the scene without importing robot.model (Pinocchio)
+    before the helper starts; it must be the walk's SCENE_PATH."""
+    import inspect
+
+    from hydrobiped.cli import walk as cw
+    from hydrobiped.params import models_dir
+    from hydrobiped.robot.model import SCENE_PATH
+    assert 'models_dir() / "scene.xml"' in inspect.getsource(cw.run)
+    assert models_dir() / "scene.xml" == SCENE_PATH
