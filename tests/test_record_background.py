@@ -15,18 +15,20 @@ from hydrobiped.record.background import BackgroundRecorder
 from test_recording import bench_log, walk_log
 
 
-def _chunks(path):
-    """{(entity, static): [record batch as python rows]} of a file (meta/info,
-    overview and status texts carry no run data and are compared as texts)."""
+def _rows(path):
+    """{(entity, static): [row, ...]} of a file, every row a tuple of its
+    (column, value) pairs, row ids and log times left out: rerun's batcher
+    may merge chunks differently from run to run, rows stay."""
     from rerun.chunk import RrdReader
     out = {}
     for ch in RrdReader(path).stream():
-        key = (ch.entity_path.lstrip("/"), bool(ch.is_static))
         rb = ch.to_record_batch()
-        cols = {n: rb.column(n).to_pylist() for n in rb.schema.names
-                if not n.startswith("rerun.") and n not in ("row_id", "rerun.controls.RowId")
-                and "RowId" not in n and "log_time" not in n and "log_tick" not in n}
-        out.setdefault(key, []).append(cols)
+        names = [n for n in rb.schema.names
+                 if "RowId" not in n and "row_id" not in n and "log_time" not in n
+                 and "log_tick" not in n]
+        cols = [rb.column(n).to_pylist() for n in names]
+        rows = out.setdefault((ch.entity_path.lstrip("/"), bool(ch.is_static)), [])
+        rows.extend(repr(tuple(zip(names, r))) for r in zip(*cols))   # repr: NaN == NaN
     return out
 
 
@@ -38,10 +40,15 @@ def test_background_file_equals_in_process_file(tmp_path, kind):
     with BackgroundRecorder(mjcf=mjcf) as bg:
         b = bg.write(log, tmp_path / "helper.rrd")
     assert b["path"] == str(tmp_path / "helper.rrd") and b["bytes"] > 0
-    ca, cb = _chunks(a["path"]), _chunks(b["path"])
+    ca, cb = _rows(a["path"]), _rows(b["path"])
     assert ca.keys() == cb.keys()
     for key in ca:
-        assert repr(ca[key]) == repr(cb[key]), key          # repr: NaN equals NaN
+        assert ca[key] == cb[key], key
+    log.joints[next(iter(log.joints))].p_cap[7] += 1.0          # the comparison sees values
+    c = R.record_run(log, tmp_path / "changed.rrd")
+    cc = _rows(c["path"])
+    assert [k for k in ca if ca[k] != cc[k]] == [("joints/" + next(iter(log.joints))
+                                                  + "/pressure", False)]
     ra, rb = RV.read_recording(a["path"]), RV.read_recording(b["path"])
     np.testing.assert_array_equal(ra.t, rb.t)
     for name, j in ra.joints.items():
@@ -49,7 +56,7 @@ def test_background_file_equals_in_process_file(tmp_path, kind):
             np.testing.assert_array_equal(getattr(j, f), getattr(rb.joints[name], f))
     assert ra.meta == rb.meta and ra.summary == rb.summary
     assert sorted(p.name for p in tmp_path.iterdir() if p.suffix == ".rrd") == \
-        ["helper.rrd", "in_process.rrd"]                  # no temporary file left
+        ["changed.rrd", "helper.rrd", "in_process.rrd"]                  # no temporary file left
 
 
 def test_helper_error_reaches_the_caller_and_no_file(tmp_path):
@@ -101,3 +108,18 @@ def test_walk_command_gives_the_helper_the_walk_scene():
     from hydrobiped.robot.model import SCENE_PATH
     assert 'models_dir() / "scene.xml"' in inspect.getsource(cw.run)
     assert models_dir() / "scene.xml" == SCENE_PATH
+
+
+def test_helper_of_the_command_line_imports_rerun_without_pandas():
+    """cli's walk and bench set recording.pandas_free_arrow(); the helper
+    inherits it (fork) or is told (spawn), and its pyarrow never imports pandas."""
+    import subprocess
+    import sys
+    code = ("from hydrobiped.record import rerun_import as ri, background as b\n"
+            "ri.pandas_free_arrow()\n"
+            "bg = b.BackgroundRecorder()\n"
+            "bg._conn.send('modules'); mods = set(bg._conn.recv()); bg.close()\n"
+            "print('rerun' in mods, 'pyarrow' in mods, 'pandas' in mods)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.split() == ["True", "True", "False"], out.stderr[-2000:]

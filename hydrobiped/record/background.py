@@ -91,6 +91,9 @@ def _serve(conn, mjcf, pandas_free: bool) -> None:
         warm_error = f"{type(exc).__name__}: {exc}"
     try:
         job = conn.recv()
+        while job == "modules":                  # the tests ask what the helper imported
+            conn.send(sorted(sys.modules))
+            job = conn.recv()
     except (EOFError, OSError):
         return
     if job is None:
