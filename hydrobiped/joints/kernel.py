@@ -14,6 +14,17 @@ Per joint the arrays are rows of 2-D arrays (``Z[j]`` the circuit state,
 ``CS[j]`` / ``CG[j]`` / ``PP[j]`` the controller's), so several joints cost
 one call.
 
+Integrator.  :func:`~hydrobiped.hydraulics.circuit.advance` takes the
+scheme from the joint's packed circuit (``P[j]``, the model's
+``[integration]`` keys): ``implicit_substep_s = 0`` (the default) the
+explicit scheme with sub-steps of at most ``max_substep_s`` (``JF[j,
+F_MAXH]``; 25 us: 40 per 1 ms), ``> 0`` the implicit TR-BDF2 scheme with
+sub-steps of at most that (more where a poppet event or the pressure floor
+cuts one; docs/circuit.md, Integrators).  :func:`with_hip_integrator` sets
+both from a choice written ``explicit:N`` / ``implicit:M`` (N or M sub-steps
+per control period), for a hip circuit file's model or any joint's; the
+walk's default stays the model file's (explicit, 40).
+
 Sensors: the model file's imperfections in :class:`~hydrobiped.hydraulics.sensors.SensorModel`'s
 order (angle noise, speed noise, the four pressures; each noise, then the
 offset, then the quantum), drawing normals from a per-joint buffer that the
@@ -41,6 +52,40 @@ NDEM = 4
 # sensor table SQ[j]: noise (sd), offset, quantum for pressure and angle; speed noise
 (Q_PN, Q_PO, Q_PQ, Q_AN, Q_AO, Q_AQ, Q_NN, NSQ) = range(8)
 NORMALS_PER_READ = 6
+
+INTEGRATOR_SCHEMES = ("explicit", "implicit")
+
+
+def parse_integrator(text: str) -> tuple[str, int]:
+    """``"explicit:40"`` -> ("explicit", 40); ``"implicit"`` -> ("implicit", 1);
+    ``"explicit"`` -> ("explicit", 40).  ValueError on anything else."""
+    scheme, _, n = str(text).partition(":")
+    if scheme not in INTEGRATOR_SCHEMES:
+        raise ValueError(f"integrator {text!r}: the scheme is one of "
+                         f"{', '.join(INTEGRATOR_SCHEMES)} (written SCHEME:SUBSTEPS)")
+    if not n:
+        return scheme, 40 if scheme == "explicit" else 1
+    if not n.isdigit() or not 1 <= int(n) <= 100000:
+        raise ValueError(f"integrator {text!r}: SUBSTEPS must be an integer 1..100000")
+    if scheme == "explicit" and int(n) < 10:
+        raise ValueError(f"integrator {text!r}: the explicit scheme takes >= 10 sub-steps "
+                         f"(integration.max_substep <= 0.1 ms; stable from about 28)")
+    return scheme, int(n)
+
+
+def with_hip_integrator(model, choice):
+    """``model`` (a :class:`~hydrobiped.params.Model`) whose circuit advances
+    with ``choice`` (``"explicit:N"``, ``"implicit:M"`` or a (scheme, count)
+    pair): N equal explicit sub-steps, or implicit sub-steps of at most 1/M
+    of the control period (``integration.control_period``, the hips' 1 ms
+    physics step).  ``explicit:40`` is the shipped model's own setting."""
+    scheme, n = parse_integrator(choice) if isinstance(choice, str) else choice
+    h = model.integration.control_period / n
+    if scheme == "explicit":
+        return model.replace(**{"integration.implicit_substep": 0.0,
+                                "integration.max_substep": h})
+    return model.replace(**{"integration.implicit_substep": h})
+
 
 LOG_COLUMNS = ("t", "p_a", "p_b", "p_cap", "p_rod", "y", "y_pred", "mode", "n_cmd", "n",
                "u1a", "u1b", "x", "dxdtheta", "force", "theta_d", "theta", "tau", "ctrl")
