@@ -32,14 +32,17 @@ def _rows(path):
     return out
 
 
+@pytest.mark.parametrize("prepared", [False, True])
 @pytest.mark.parametrize("kind", ["bench", "walk"])
-def test_background_file_equals_in_process_file(tmp_path, kind):
+def test_background_file_equals_in_process_file(tmp_path, kind, prepared):
     log = bench_log(duration=0.5) if kind == "bench" else walk_log(tmp_path, duration=0.5)
     mjcf = None if kind == "bench" else log.robot["mjcf"]
     a = R.record_run(log, tmp_path / "in_process.rrd")
-    with BackgroundRecorder(mjcf=mjcf) as bg:
+    prep = {"path": tmp_path / "helper.rrd", "kind": kind, "joint_names": list(log.joints)}
+    with BackgroundRecorder(mjcf=mjcf, prepare=prep if prepared else None) as bg:
         b = bg.write(log, tmp_path / "helper.rrd")
     assert b["path"] == str(tmp_path / "helper.rrd") and b["bytes"] > 0
+    assert b["prepared"] is prepared
     ca, cb = _rows(a["path"]), _rows(b["path"])
     assert ca.keys() == cb.keys()
     for key in ca:
@@ -57,6 +60,36 @@ def test_background_file_equals_in_process_file(tmp_path, kind):
     assert ra.meta == rb.meta and ra.summary == rb.summary
     assert sorted(p.name for p in tmp_path.iterdir() if p.suffix == ".rrd") == \
         ["changed.rrd", "helper.rrd", "in_process.rrd"]                  # no temporary file left
+
+
+def test_a_job_the_helper_did_not_prepare_is_written_anew(tmp_path):
+    """Prepared for other joints or another path: the prepared temporary
+    file is removed and the recording written as record_run writes it."""
+    log = walk_log(tmp_path, duration=0.2)
+    a = R.record_run(log, tmp_path / "in_process.rrd")
+    for i, prep in enumerate(({"path": tmp_path / "other.rrd", "kind": "walk",
+                               "joint_names": list(log.joints)},
+                              {"path": tmp_path / "w1.rrd", "kind": "walk",
+                               "joint_names": ["left_hip_pitch", "right_hip_pitch"]})):
+        with BackgroundRecorder(mjcf=log.robot["mjcf"], prepare=prep) as bg:
+            b = bg.write(log, tmp_path / f"w{i}.rrd")
+        assert b["prepared"] is False
+        assert _rows(a["path"]) == _rows(b["path"])
+    assert sorted(p.name for p in tmp_path.iterdir() if p.suffix in (".rrd", ".tmp")) == \
+        ["in_process.rrd", "w0.rrd", "w1.rrd"]
+    assert not any(p.name.startswith(".") for p in tmp_path.iterdir())
+
+
+def test_unused_prepared_helper_removes_its_file(tmp_path):
+    log = walk_log(tmp_path, duration=0.2)
+    bg = BackgroundRecorder(mjcf=log.robot["mjcf"], prepare={
+        "path": tmp_path / "w.rrd", "kind": "walk", "joint_names": list(log.joints)})
+    bg._conn.send("modules")
+    bg._conn.recv()                              # warmed up and prepared by now
+    assert any(p.name.startswith(".w.rrd.") for p in tmp_path.iterdir())
+    bg.close()
+    bg._proc.join(10)
+    assert not any(p.name.startswith((".w.rrd", "w.rrd")) for p in tmp_path.iterdir())
 
 
 def test_helper_error_reaches_the_caller_and_no_file(tmp_path):

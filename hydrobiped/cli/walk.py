@@ -191,11 +191,11 @@ def walk_joint_series(res, mjcf) -> dict:
     else NaN).  Passive toes: no demand; torque of their spring-damper."""
     import mujoco
 
-    from hydrobiped.record.scene import scene_model
+    from hydrobiped.record.scene import hinge_joint_names, scene_model
     m = scene_model(mjcf)          # compiled once, shared with the recording's scene
     n = res.time.size
     hinge = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
-    names = [m.joint(j).name for j in hinge]
+    names = hinge_joint_names(m)   # the names the recording's helper prepares
     theta = np.stack([res.qpos[:, m.jnt_qposadr[j]] for j in hinge], 1)
     demand = np.full((n, len(hinge)), np.nan)
     tau = np.full((n, len(hinge)), np.nan)
@@ -256,7 +256,9 @@ def run(args) -> int:
     # the recorder's helper process imports rerun while the walk runs (issue
     # 16); started first, before Pinocchio is imported (the scene is
     # robot.model.SCENE_PATH, tested)
-    with BackgroundRecorder(mjcf=models_dir() / "scene.xml") as bg:
+    with BackgroundRecorder(mjcf=models_dir() / "scene.xml", prepare={
+            "path": rec_path, "kind": "walk", "series_hinges": True,
+            "joint_names": [f"{side}_hip_pitch" for side in ("left", "right")]}) as bg:
         return _run(args, rec_path, bg)
 
 

@@ -77,40 +77,86 @@ def _warm_up(mjcf) -> None:
         recording.record_run(log, Path(td) / "warm.rrd")
 
 
-def _serve(conn, mjcf, pandas_free: bool) -> None:
-    """The helper: warm up, then write the one job that comes (or none)."""
+def _prepare(stack, mjcf, prep):
+    """Open the recording's temporary file and write its run-independent part
+    (record/recording.py, ``_Writer.prepare``); ``(writer, tmp)``."""
+    from hydrobiped.errors import atomic_path
+    from hydrobiped.record import recording
+    from hydrobiped.record.scene import hinge_joint_names
+    series = hinge_joint_names(recording.scene_model(mjcf)) \
+        if mjcf and prep.get("series_hinges") else ()
+    tmp = stack.enter_context(atomic_path(prep["path"]))
+    return recording._Writer.prepare(tmp, prep["kind"], prep["joint_names"], mjcf=mjcf,
+                                     series_joints=series), tmp
+
+
+def _write_job(stack, prepared, log, path, kwargs) -> dict:
+    """Write the job into the prepared file when it was prepared for such a
+    run at this path; else drop it (temporary file removed) and write anew."""
+    from hydrobiped.record import recording
+    robot = log.robot or {}
+    series = robot.get("joint_series")
+    if prepared is not None:
+        w, tmp, prep_path = prepared
+        if str(prep_path) == str(path) and w.matches(
+                log.kind, list(log.joints), robot.get("mjcf"),
+                series["names"] if series else ()):
+            w.start(log.meta, log.window)
+            recording.write_log(w, log, **kwargs)
+            recording._chmod_default(tmp)
+            stack.close()                          # renamed onto path
+            p = Path(path)
+            return {"path": str(p), "bytes": p.stat().st_size, "prepared": True}
+        w.rec.disconnect()
+        stack.__exit__(RuntimeError, RuntimeError("not this run"), None)   # removes tmp
+    return dict(recording.record_run(log, path, **kwargs), prepared=False)
+
+
+def _serve(conn, mjcf, pandas_free: bool, prep) -> None:
+    """The helper: warm up (and prepare the file), then write the one job
+    that comes (or none: the prepared temporary file is removed)."""
+    import contextlib
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _exit_on_sigterm)
-    warm_error = None
-    try:
-        if pandas_free:
-            from hydrobiped.record.rerun_import import pandas_free_arrow
-            pandas_free_arrow()
-        _warm_up(mjcf)
-    except Exception as exc:  # noqa: BLE001 - reported with the job, if one comes
-        warm_error = f"{type(exc).__name__}: {exc}"
-    try:
-        job = conn.recv()
-        while job == "modules":                  # the tests ask what the helper imported
-            conn.send(sorted(sys.modules))
+    warm_error, prepared = None, None
+    with contextlib.ExitStack() as stack:
+        try:
+            if pandas_free:
+                from hydrobiped.record.rerun_import import pandas_free_arrow
+                pandas_free_arrow()
+            _warm_up(mjcf)
+            if prep:
+                prepared = (*_prepare(stack, mjcf, prep), prep["path"])
+        except Exception as exc:  # noqa: BLE001 - reported with the job, if one comes
+            warm_error = f"{type(exc).__name__}: {exc}"
+        try:
             job = conn.recv()
-    except (EOFError, OSError):
-        return
-    if job is None:
-        return
-    log, path, kwargs = job
-    try:
-        from hydrobiped.record.recording import record_run
-        conn.send(("ok", record_run(log, path, **kwargs)))
-    except UserError as exc:
-        conn.send(("user", str(exc)))
-    except BaseException as exc:  # noqa: BLE001 - the caller raises it
-        why = f"{type(exc).__name__}: {exc}"
-        conn.send(("error", why + (f" (warm-up: {warm_error})" if warm_error else "")))
+            while job == "modules":                  # the tests ask what the helper imported
+                conn.send(sorted(sys.modules))
+                job = conn.recv()
+        except (EOFError, OSError):
+            job = None
+        if job is None:
+            raise SystemExit(0)                      # unwinds: a prepared file is removed
+        log, path, kwargs = job
+        try:
+            conn.send(("ok", _write_job(stack, prepared, log, path, kwargs)))
+        except UserError as exc:
+            conn.send(("user", str(exc)))
+        except BaseException as exc:  # noqa: BLE001 - the caller raises it
+            why = f"{type(exc).__name__}: {exc}"
+            conn.send(("error", why + (f" (warm-up: {warm_error})" if warm_error else "")))
 
 
 class BackgroundRecorder:
-    """``BackgroundRecorder(mjcf=None)``: start the helper now.
+    """``BackgroundRecorder(mjcf=None, prepare=None)``: start the helper now.
+
+    ``prepare`` (optional): ``{"path", "kind", "joint_names",
+    "series_hinges"}`` of the coming recording; the helper then opens its
+    temporary file and writes the part that does not depend on the run
+    (blueprint, scene geometry, series names: every hinge joint of ``mjcf``
+    when ``series_hinges``) ahead.  A job for another path or other joints
+    is written anew (the prepared file removed), so it is only a head start.
 
     ``write(log, path, **record_run_options)`` records ``log`` at ``path``
     in the helper and returns what :func:`record_run` returns; a
@@ -118,13 +164,14 @@ class BackgroundRecorder:
     failure as RuntimeError.  ``close()`` (also on ``with`` exit) stops a
     helper that got no job.  One recording per instance."""
 
-    def __init__(self, mjcf=None):
+    def __init__(self, mjcf=None, prepare: dict | None = None):
         from hydrobiped.record import rerun_import
         ctx = _context()
         self._conn, child = ctx.Pipe()
+        prep = None if prepare is None else dict(prepare, path=str(prepare["path"]))
         self._proc = ctx.Process(target=_serve, name="hydrobiped-recorder", daemon=True,
                                  args=(child, None if mjcf is None else str(mjcf),
-                                       rerun_import._PANDAS_FREE))
+                                       rerun_import._PANDAS_FREE, prep))
         old = signal.getsignal(signal.SIGINT)
         # the helper starts with Ctrl-C ignored (a fork inherits it; a
         # spawned interpreter keeps an inherited SIG_IGN)

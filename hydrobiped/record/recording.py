@@ -103,32 +103,45 @@ class _Writer:
 
     def __init__(self, path: Path, kind: str, joint_names: list[str], meta: dict,
                  window, mjcf=None, series_joints=()):
+        self._open(path, kind, joint_names, mjcf, series_joints)
+        self.start(meta, window)
+
+    @classmethod
+    def prepare(cls, path: Path, kind: str, joint_names: list[str], mjcf=None,
+                series_joints=()) -> "_Writer":
+        """The part of a recording that does not depend on the run (stream,
+        blueprint, scene, series names), written ahead; :meth:`start` then
+        logs the run's metadata (record/background.py)."""
+        w = cls.__new__(cls)
+        w._open(path, kind, joint_names, mjcf, series_joints)
+        return w
+
+    def _open(self, path, kind, joint_names, mjcf, series_joints) -> None:
         rr = _import_rerun()
         self.rr = rr
         self.kind = kind
-        self.meta = dict(meta or {})
+        self.mjcf = None if mjcf is None else str(mjcf)
         self.joint_names = list(joint_names)
         self.series_joints = list(series_joints)      # every joint with angle / torque
         self.other_joints = [j for j in self.series_joints if j not in self.joint_names]
         self.scene = MjScene(mjcf) if mjcf else None
-        self.fourbar = _bench_fourbar(self.meta) if kind == "bench" else None
         self.rec = rr.RecordingStream(APP_ID, send_properties=False)
         bp = make_blueprint(kind, self.joint_names, self.other_joints, track=self._root_entity())
         self.rec.save(str(path), default_blueprint=bp)
+        self._static_scene()
+
+    def matches(self, kind, joint_names, mjcf, series_joints) -> bool:
+        """Whether this (prepared) writer was opened for such a run."""
+        return (kind, list(joint_names), None if mjcf is None else str(mjcf),
+                list(series_joints)) == (self.kind, self.joint_names, self.mjcf,
+                                         self.series_joints)
+
+    def start(self, meta: dict, window) -> None:
+        """The run's metadata: info, long texts, run page, scoring window."""
+        self.meta = dict(meta or {})
+        self.fourbar = _bench_fourbar(self.meta) if self.kind == "bench" else None
         self.window = window
-        self._static(window)
-
-    def _root_entity(self) -> str | None:
-        """Entity of the model's first moving body (the pelvis), for the eye."""
-        if self.scene is None or not self.scene.moving:
-            return None
-        return f"{E_BODIES}/{self.scene.body_names[self.scene.moving[0]]}"
-
-    # -- static part
-    def _static(self, window) -> None:
         rr, rec = self.rr, self.rec
-        rec.log(E_META_FORMAT, rr.TextDocument(FORMAT), static=True)
-        rec.log(E_META_STATUS, rr.TextDocument("recording"), static=True)
         self.log_overview("recording", None)
         rec.log(E_META_INFO, rr.TextDocument(_json(self.meta)), static=True)
         for k, v in self.meta.items():
@@ -137,6 +150,18 @@ class _Writer:
                 rec.log(f"{E_META_TEXT}/{entity_name(k)}", rr.TextDocument(v, media_type=media),
                         static=True)
         self.log_run_info(window)
+
+    def _root_entity(self) -> str | None:
+        """Entity of the model's first moving body (the pelvis), for the eye."""
+        if self.scene is None or not self.scene.moving:
+            return None
+        return f"{E_BODIES}/{self.scene.body_names[self.scene.moving[0]]}"
+
+    # -- static part
+    def _static_scene(self) -> None:
+        rr, rec = self.rr, self.rec
+        rec.log(E_META_FORMAT, rr.TextDocument(FORMAT), static=True)
+        rec.log(E_META_STATUS, rr.TextDocument("recording"), static=True)
         rec.log(E_WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         skipped = []
         if self.scene is not None:
@@ -373,66 +398,80 @@ def record_run(log: RunLog, path, *, pose_rate_hz: float = 50.0,
     and N m on ``log.t``, NaN where a joint has none) at ``joint_rate_hz``.
     A log whose ``meta["interrupted"]`` is true is marked interrupted.
     Returns ``{"path": str, "bytes": int}``."""
+    with atomic_path(path) as tmp:
+        series = (log.robot or {}).get("joint_series")
+        w = _Writer(tmp, log.kind, list(log.joints), log.meta, log.window,
+                    mjcf=(log.robot or {}).get("mjcf"),
+                    series_joints=series["names"] if series else ())
+        write_log(w, log, pose_rate_hz=pose_rate_hz, joint_rate_hz=joint_rate_hz)
+        _chmod_default(tmp)
+    p = Path(path)
+    return {"path": str(p), "bytes": p.stat().st_size}
+
+
+def write_log(w: _Writer, log: RunLog, *, pose_rate_hz: float = 50.0,
+              joint_rate_hz: float = 200.0) -> None:
+    """Everything of ``log`` after the writer's static part (record_run's
+    body; a prepared writer gets its :meth:`_Writer.start` first); closes
+    the stream (the caller renames the file)."""
     t = np.asarray(log.t, dtype=np.float64)
     n = t.size
     mats = {name: _joint_matrix(j, n) for name, j in log.joints.items()}
     robot = log.robot or {}
-    mjcf = robot.get("mjcf")
     series = robot.get("joint_series")
-    with atomic_path(path) as tmp:
-        w = _Writer(tmp, log.kind, list(log.joints), log.meta, log.window, mjcf=mjcf,
-                    series_joints=series["names"] if series else ())
+    try:
+        w.log_summary(log.summary)
+        w.joint_columns(t, mats)
+        if series:
+            w.joint_series_columns(t, series, joint_rate_hz)
+        if robot:
+            _robot_log(w, robot, t, pose_rate_hz)
+        elif log.kind == "bench" and log.joints:
+            j0 = next(iter(log.joints.values()))
+            sel = _downsample(t, pose_rate_hz)
+            w.bench_frames(t[sel], np.asarray(j0.theta, np.float64)[sel])
+    except BaseException:
         try:
-            w.log_summary(log.summary)
-            w.joint_columns(t, mats)
-            if series:
-                w.joint_series_columns(t, series, joint_rate_hz)
-            if robot:
-                tf = _frames_of(robot, t)
-                sel = _downsample(tf, pose_rate_hz)
-                qpos = robot.get("qpos")
-                qsel = np.asarray(qpos)[sel] if qpos is not None and len(qpos) == len(tf) else None
-                tc = robot.get("t_contacts")
-                if tc is not None:
-                    # contacts / support polygon sampled on their own time base
-                    tc = np.asarray(tc, dtype=np.float64)
-                    sc = _downsample(tc, pose_rate_hz)
-                    w.robot_frames(tc[sc], contacts=_pick(robot.get("contacts"), sc, len(tc)),
-                                   support=_pick(robot.get("support_polygon"), sc, len(tc)))
-                    robot = {k: v for k, v in robot.items()
-                             if k not in ("contacts", "support_polygon")}
-                w.robot_frames(tf[sel], qpos=qsel,
-                               contacts=_pick(robot.get("contacts"), sel, len(tf)),
-                               zmp=_pick(None if robot.get("zmp") is None
-                                         else np.asarray(robot["zmp"]), sel, len(tf)),
-                               support=_pick(robot.get("support_polygon"), sel, len(tf)))
-                # per-sample ZMP/support given at the log rate while qpos is slower
-                if len(tf) != n:
-                    s2 = _downsample(t, pose_rate_hz)
-                    z = robot.get("zmp")
-                    w.robot_frames(t[s2], zmp=_pick(None if z is None else np.asarray(z), s2, n),
-                                   support=_pick(robot.get("support_polygon"), s2, n),
-                                   contacts=_pick(robot.get("contacts"), s2, n))
-                from hydrobiped.record.push import send_push   # issue 15: push arrow
-                send_push(w.rec, robot.get("push"))
-            elif log.kind == "bench" and log.joints:
-                j0 = next(iter(log.joints.values()))
-                sel = _downsample(t, pose_rate_hz)
-                w.bench_frames(t[sel], np.asarray(j0.theta, np.float64)[sel])
-        except BaseException:
-            try:
-                w.rec.disconnect()
-            finally:
-                raise
-        status = "complete"
-        if log.meta.get("interrupted"):
-            status = f"interrupted at t = {t[-1]:.3f} s (KeyboardInterrupt)" if n else \
-                "interrupted"
-        w.log_overview(status, summarize_log(log))
-        w.close(status)
-        _chmod_default(tmp)
-    p = Path(path)
-    return {"path": str(p), "bytes": p.stat().st_size}
+            w.rec.disconnect()
+        finally:
+            raise
+    status = "complete"
+    if log.meta.get("interrupted"):
+        status = f"interrupted at t = {t[-1]:.3f} s (KeyboardInterrupt)" if n else \
+            "interrupted"
+    w.log_overview(status, summarize_log(log))
+    w.close(status)
+
+
+def _robot_log(w: _Writer, robot: dict, t: np.ndarray, pose_rate_hz: float) -> None:
+    """A walk's 3D frames, contacts, ZMP, support polygon and push arrow."""
+    n = t.size
+    tf = _frames_of(robot, t)
+    sel = _downsample(tf, pose_rate_hz)
+    qpos = robot.get("qpos")
+    qsel = np.asarray(qpos)[sel] if qpos is not None and len(qpos) == len(tf) else None
+    tc = robot.get("t_contacts")
+    if tc is not None:
+        # contacts / support polygon sampled on their own time base
+        tc = np.asarray(tc, dtype=np.float64)
+        sc = _downsample(tc, pose_rate_hz)
+        w.robot_frames(tc[sc], contacts=_pick(robot.get("contacts"), sc, len(tc)),
+                       support=_pick(robot.get("support_polygon"), sc, len(tc)))
+        robot = {k: v for k, v in robot.items() if k not in ("contacts", "support_polygon")}
+    w.robot_frames(tf[sel], qpos=qsel,
+                   contacts=_pick(robot.get("contacts"), sel, len(tf)),
+                   zmp=_pick(None if robot.get("zmp") is None
+                             else np.asarray(robot["zmp"]), sel, len(tf)),
+                   support=_pick(robot.get("support_polygon"), sel, len(tf)))
+    # per-sample ZMP/support given at the log rate while qpos is slower
+    if len(tf) != n:
+        s2 = _downsample(t, pose_rate_hz)
+        z = robot.get("zmp")
+        w.robot_frames(t[s2], zmp=_pick(None if z is None else np.asarray(z), s2, n),
+                       support=_pick(robot.get("support_polygon"), s2, n),
+                       contacts=_pick(robot.get("contacts"), s2, n))
+    from hydrobiped.record.push import send_push   # issue 15: push arrow
+    send_push(w.rec, robot.get("push"))
 
 
 # ---------------------------------------------------------------- streaming

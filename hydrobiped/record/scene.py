@@ -14,6 +14,13 @@ from hydrobiped.record.format import E_BODIES, FLOOR_RGBA, entity_name
 _MODELS: dict = {}
 
 
+def hinge_joint_names(m) -> list[str]:
+    """Names of ``m``'s hinge joints in model order: the joints a walk's
+    recording plots (angle, torque)."""
+    import mujoco
+    return [m.joint(j).name for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
+
+
 def scene_model(mjcf):
     """``mujoco.MjModel`` of the MJCF file ``mjcf``, compiled once per process
     (about 90 ms for the robot's scene) and shared by read-only users (the
