@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -251,6 +252,9 @@ def run(args) -> int:
     rec_path = _check(args)
     if rec_path is None:
         return _run(args, None, None)
+    if os.environ.get("HYDROBIPED_RECORD_HELPER", "").lower() in ("off", "0", "no"):
+        from hydrobiped.record import recording  # noqa: F401  (rerun before the run, not after)
+        return _run(args, rec_path, None)        # in this process (docs/recording.md)
     from hydrobiped.params import models_dir
     from hydrobiped.record.background import BackgroundRecorder
     # the recorder's helper process imports rerun while the walk runs (issue
@@ -307,7 +311,11 @@ def _run(args, rec_path, bg) -> int:
                 "interrupted": interrupted}
         runlog = build_runlog(res, hips, summary, meta, _score_start(res))
         with defer_sigint():
-            info = bg.write(runlog, rec_path)
+            if bg is None:
+                from hydrobiped.record.recording import record_run
+                info = record_run(runlog, rec_path)
+            else:
+                info = bg.write(runlog, rec_path)
         rec_info = {"path": str(rec_path), "bytes": int(info.get("bytes", 0))}
     if args.json:      # the same with and without a recording: its size goes to stderr
         print_json(summary)

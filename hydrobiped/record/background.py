@@ -51,10 +51,11 @@ def _exit_on_sigterm(signum, frame):
     raise SystemExit(0)          # unwinds: the warm-up's temporary directory is removed
 
 
-def _warm_up(mjcf) -> None:
-    """Import rerun and compile the scene; write a one-sample recording to a
-    temporary directory (rerun's first chunk, file sink and blueprint
-    encoders are set up once per process)."""
+def _warm_up(mjcf, record: bool = True) -> None:
+    """Import rerun and compile the scene; with ``record``, write a
+    one-sample recording to a temporary directory (rerun's first chunk, file
+    sink and blueprint encoders are set up once per process; a prepared
+    file does that itself)."""
     import numpy as np
 
     from hydrobiped.record import recording
@@ -63,8 +64,10 @@ def _warm_up(mjcf) -> None:
     _import_rerun()
     t = np.array([0.0, 1e-3])
     robot = None
+    m = recording.scene_model(str(mjcf)) if mjcf else None
+    if not record:
+        return
     if mjcf:
-        m = recording.scene_model(str(mjcf))
         pts = (np.zeros((1, 3)), np.ones((1, 3)))
         robot = {"mjcf": str(mjcf), "qpos": np.tile(m.qpos0, (2, 1)), "t3d": t,
                  "zmp": np.zeros((2, 2)), "contacts": [pts, pts],
@@ -124,7 +127,7 @@ def _serve(conn, mjcf, pandas_free: bool, prep) -> None:
             if pandas_free:
                 from hydrobiped.record.rerun_import import pandas_free_arrow
                 pandas_free_arrow()
-            _warm_up(mjcf)
+            _warm_up(mjcf, record=not prep)
             if prep:
                 prepared = (*_prepare(stack, mjcf, prep), prep["path"])
         except Exception as exc:  # noqa: BLE001 - reported with the job, if one comes
