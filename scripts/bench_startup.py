@@ -13,13 +13,13 @@ ratios between cases and the load average before and after:
 * ``walk20``: ``hydrobiped walk --steps 20 --no-record`` (its real-time factor
   is simulated time / process wall time, the issue's target >= 8x)
 * ``walk20rec``: ``hydrobiped walk --steps 20 --record FILE`` (recording
-  overhead = walk20rec / walk20 - 1, target <= 10 %; the recording is
-  written by a helper process that imports rerun during the walk,
-  record/background.py)
-* ``walk20rec_inproc``: the same with ``HYDROBIPED_RECORD_HELPER=off`` (the
-  recording written in the walk's own process, as before the helper;
-  ``recording_overhead_inproc``): the helper's gain, measured in the same
-  rounds
+  overhead = walk20rec / walk20 - 1, target <= 10 %), as a user runs it:
+  ``HYDROBIPED_RECORD_HELPER`` unset, i.e. ``auto`` (record/background.py:
+  a helper process when a core is likely free, else in-process)
+* ``walk20rec_helper`` / ``walk20rec_inproc``: the same with
+  ``HYDROBIPED_RECORD_HELPER=on`` (always the helper process, which imports
+  rerun during the walk) / ``off`` (in the walk's own process, the path
+  before the helper): both measured in the same rounds
 
 ``--cold`` adds ``walk20cold``: ``walk --steps 20 --no-record`` with the plan
 cache switched off (``HYDROBIPED_PLAN_CACHE=off``), i.e. a first run of new
@@ -56,6 +56,8 @@ def cases(tmp: Path, cold: bool) -> dict[str, tuple[list[str], dict]]:
         "walk1": ([*walk, "--steps", "1", "--no-record"], {}),
         "walk20": ([*walk, "--steps", "20", "--no-record"], {}),
         "walk20rec": ([*walk, "--steps", "20", "--record", str(tmp / "walk.rrd")], {}),
+        "walk20rec_helper": ([*walk, "--steps", "20", "--record", str(tmp / "walk1.rrd")],
+                             {"HYDROBIPED_RECORD_HELPER": "on"}),
         "walk20rec_inproc": ([*walk, "--steps", "20", "--record", str(tmp / "walk2.rrd")],
                              {"HYDROBIPED_RECORD_HELPER": "off"}),
     }
@@ -151,7 +153,7 @@ def summary(walls: dict, cpus: dict, sim: dict) -> dict:
     for k in ("walk20", "walk20rec", "walk20cold"):
         if k in med and k in sim:
             R[f"{k}_realtime_factor"] = round(sim[k] / med[k], 2)
-    for k in ("walk20rec", "walk20rec_inproc"):
+    for k in ("walk20rec", "walk20rec_helper", "walk20rec_inproc"):
         if k in med and "walk20" in med:
             tag = k.replace("walk20rec", "recording_overhead")
             R[tag] = round(med[k] / med["walk20"] - 1.0, 3)
@@ -171,7 +173,7 @@ def show(name: str, path, s: dict, repeats: int) -> None:
               f"CPU {s['cpu_median_s'][k]:.3f} s)")
     for k, v in s["ratios"].items():
         print(f"  {k:<28} {v}")
-    for k in ("walk20rec", "walk20rec_inproc"):
+    for k in ("walk20rec", "walk20rec_helper", "walk20rec_inproc"):
         if k in s["median_s"] and "walk20" in s["median_s"]:
             print(f"  recording overhead ({k}): "
                   f"{100 * (s['median_s'][k] / s['median_s']['walk20'] - 1):.1f} % wall "

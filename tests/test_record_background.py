@@ -156,3 +156,16 @@ def test_helper_of_the_command_line_imports_rerun_without_pandas():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
     assert out.stdout.split() == ["True", "True", "False"], out.stderr[-2000:]
+
+
+def test_helper_mode(monkeypatch):
+    from hydrobiped.record.background import use_helper
+    assert use_helper("on") and use_helper("YES") and not use_helper("off")
+    monkeypatch.setattr("os.cpu_count", lambda: 2)
+    monkeypatch.setattr("os.getloadavg", lambda: (0.4, 0.0, 0.0))
+    assert use_helper("auto") and use_helper("")
+    monkeypatch.setattr("os.getloadavg", lambda: (1.2, 0.0, 0.0))
+    assert not use_helper("auto")
+    monkeypatch.setattr("os.cpu_count", lambda: 1)
+    monkeypatch.setattr("os.getloadavg", lambda: (0.0, 0.0, 0.0))
+    assert not use_helper("auto") and use_helper("on")

@@ -53,8 +53,14 @@ def test_warm_walk_compiles_nothing(tmp_path):
 
 def test_recorded_walk_skips_pandas(tmp_path):
     rc, loaded, _ = _probe(["walk", "--steps", "1", "--quiet", "--record",
-                            str(tmp_path / "w.rrd")], tmp_path)
+                            str(tmp_path / "w.rrd")], tmp_path,
+                           env={"HYDROBIPED_RECORD_HELPER": "on"})
     assert rc[0] == "0" and (tmp_path / "w.rrd").stat().st_size > 0
     # the recording's helper process imports rerun and pyarrow (record/background.py;
     # its own pandas check: tests/test_record_background.py); the walk's process neither
     assert not loaded & {"rerun", "pyarrow", "pandas"}, loaded
+    rc, loaded, _ = _probe(["walk", "--steps", "1", "--quiet", "--record",
+                            str(tmp_path / "w2.rrd")], tmp_path,
+                           env={"HYDROBIPED_RECORD_HELPER": "off"})
+    assert rc[0] == "0" and (tmp_path / "w2.rrd").stat().st_size > 0
+    assert {"rerun", "pyarrow"} <= loaded and "pandas" not in loaded     # in-process

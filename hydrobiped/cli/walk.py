@@ -252,7 +252,8 @@ def run(args) -> int:
     rec_path = _check(args)
     if rec_path is None:
         return _run(args, None, None)
-    if os.environ.get("HYDROBIPED_RECORD_HELPER", "").lower() in ("off", "0", "no"):
+    from hydrobiped.record.background import use_helper
+    if not use_helper(os.environ.get("HYDROBIPED_RECORD_HELPER", "auto")):
         from hydrobiped.record import recording  # noqa: F401  (rerun before the run, not after)
         return _run(args, rec_path, None)        # in this process (docs/recording.md)
     from hydrobiped.params import models_dir

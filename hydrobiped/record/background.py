@@ -34,7 +34,27 @@ from pathlib import Path
 
 from hydrobiped.errors import UserError
 
-__all__ = ["BackgroundRecorder"]
+__all__ = ["BackgroundRecorder", "use_helper"]
+
+
+def use_helper(mode: str = "auto") -> bool:
+    """Whether to record in a helper process: ``on``, ``off`` or ``auto``
+    (the default: when a core is likely free, i.e. the 1-minute load
+    average is below the number of cores minus one; the helper moves work
+    to another core, it does not remove any, and costs some CPU of its
+    own).  Anything else counts as ``auto``."""
+    mode = str(mode).strip().lower()
+    if mode in ("on", "1", "yes"):
+        return True
+    if mode in ("off", "0", "no"):
+        return False
+    import os
+    cores = os.cpu_count() or 1
+    try:
+        load = os.getloadavg()[0]
+    except OSError:
+        return cores > 1
+    return cores > 1 and load < cores - 1
 
 
 def _context():
