@@ -169,3 +169,32 @@ def test_helper_mode(monkeypatch):
     monkeypatch.setattr("os.cpu_count", lambda: 1)
     monkeypatch.setattr("os.getloadavg", lambda: (0.0, 0.0, 0.0))
     assert not use_helper("auto") and use_helper("on")
+
+
+def test_ctrl_c_to_a_recorded_walk_with_the_helper(tmp_path):
+    """Ctrl-C as a terminal sends it (to the process group) during a walk:
+    the walk stops, the helper survives and writes the interrupted
+    recording, exit 130, no temporary file and no process left."""
+    import subprocess
+    import sys
+    out = tmp_path / "w.rrd"
+    env = dict(os.environ, HYDROBIPED_RECORD_HELPER="on")
+    p = subprocess.Popen([sys.executable, "-m", "hydrobiped.cli", "walk", "--steps", "200",
+                          "--record", str(out), "--json"], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path,
+                         start_new_session=True)
+    try:
+        for line in p.stderr:                    # the first progress line: the walk runs
+            if "%" in line:
+                break
+        os.killpg(p.pid, signal.SIGINT)
+        _, err = p.communicate(timeout=300)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    assert p.returncode == 130, err[-2000:]
+    s = RV.summarize_recording(out)
+    assert s["recording_status"].startswith("interrupted at t = ")
+    assert [q.name for q in tmp_path.iterdir()] == ["w.rrd"]
+    with pytest.raises(ProcessLookupError):
+        os.killpg(p.pid, 0)                      # the helper is gone with the walk
