@@ -41,6 +41,24 @@ from hydrobiped.robot.hydraulic_hip import HydraulicHips, robot_hip_model_path
 from hydrobiped.robot.model import SCENE_PATH
 
 
+def one_walk(a, kind: str, hip_model) -> dict:
+    """One timed walk with the hips ``kind`` (servo, hydraulic = the default
+    hips, or an integrator choice)."""
+    if kind == "servo":
+        hip = walk.ServoHipActuator()
+    elif kind == "hydraulic":
+        hip = HydraulicHips(a.controller)
+    else:
+        hip = HydraulicHips(a.controller, model=with_hip_integrator(hip_model, kind))
+    t0 = time.perf_counter()
+    res = walk.run_walk(steps=a.steps, hip_actuator=hip)
+    wall = time.perf_counter() - t0
+    loop = res.wall_time_s - res.plan_time_s     # wall_time_s includes planning
+    return {"wall": wall, "loop_per_step": loop / res.time.size, "plan": res.plan_time_s,
+            "sim": res.sim_time_s, "fell": res.fell,
+            "hip_max_err": max(res.hip_pitch_max_err_deg.values())}
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -80,22 +98,9 @@ def main():
     for r in range(-a.warmup, a.repeats):        # r < 0: warm-up, not counted
         mj.append(plain())
         for kind in kinds:
-            if kind == "servo":
-                hip = walk.ServoHipActuator()
-            elif kind == "hydraulic":
-                hip = HydraulicHips(a.controller)
-            else:
-                hip = HydraulicHips(a.controller, model=with_hip_integrator(hip_model, kind))
-            t0 = time.perf_counter()
-            res = walk.run_walk(steps=a.steps, hip_actuator=hip)
-            wall = time.perf_counter() - t0
-            loop = res.wall_time_s - res.plan_time_s     # wall_time_s includes planning
-            if r < 0:
-                continue
-            rows[kind].append({"wall": wall, "loop_per_step": loop / res.time.size,
-                               "plan": res.plan_time_s, "sim": res.sim_time_s,
-                               "fell": res.fell,
-                               "hip_max_err": max(res.hip_pitch_max_err_deg.values())})
+            row = one_walk(a, kind, hip_model)
+            if r >= 0:
+                rows[kind].append(row)
         if r < 0:
             mj.pop()
         if not a.json:
@@ -129,13 +134,19 @@ def main():
             "fell": any(x["fell"] for k in rows for x in rows[k]),
             "hip_integrators": per_choice}))
         return
+    show(a, rows, {k: {f: med(k, f) for f in ("loop_per_step", "plan", "sim", "wall")}
+                   for k in rows}, mj, ratio, per_choice, load0)
+
+
+def show(a, rows, med, mj, ratio, per_choice, load0) -> None:
+    """The table (medians ``med[kind][field]``)."""
     print(f"walk, {a.steps} steps, hydraulic controller {a.controller}; medians of "
           f"{a.repeats} (wall clock)")
     print(f"  plain mj_step of the robot (no control):      {statistics.median(mj) * 1e6:7.1f} us/step")
     for kind in ("servo", "hydraulic"):
-        print(f"  {kind:<9} loop {med(kind, 'loop_per_step') * 1e6:7.1f} us/step, "
-              f"planning {med(kind, 'plan'):5.2f} s, whole walk "
-              f"{med(kind, 'sim') / med(kind, 'wall'):5.2f}x real time"
+        print(f"  {kind:<9} loop {med[kind]['loop_per_step'] * 1e6:7.1f} us/step, "
+              f"planning {med[kind]['plan']:5.2f} s, whole walk "
+              f"{med[kind]['sim'] / med[kind]['wall']:5.2f}x real time"
               f"{'  (FELL)' if any(x['fell'] for x in rows[kind]) else ''}")
     print(f"  hydraulic / servo wall time per step:         "
           f"{ratio:7.2f}")

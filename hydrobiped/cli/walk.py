@@ -301,23 +301,8 @@ def _run(args, rec_path, bg) -> int:
     summary["actuation"] = walk_actuation(res, hips, model)
     rec_info = None
     if rec_path is not None:
-        from hydrobiped import __version__
-        from hydrobiped.errors import defer_sigint
-        meta = {"command_line": " ".join(getattr(args, "argv", [])) or "hydrobiped walk",
-                "controller": summary["controller"], "seed": args.seed,
-                "package_version": __version__,
-                "model_file": str(model_path), "model_text": model.source,
-                "controller_params_file": str(cparams_path),
-                "controller_params_text": _read_text(cparams_path),
-                "interrupted": interrupted}
-        runlog = build_runlog(res, hips, summary, meta, _score_start(res))
-        with defer_sigint():
-            if bg is None:
-                from hydrobiped.record.recording import record_run
-                info = record_run(runlog, rec_path)
-            else:
-                info = bg.write(runlog, rec_path)
-        rec_info = {"path": str(rec_path), "bytes": int(info.get("bytes", 0))}
+        rec_info = _record(args, res, hips, summary, (model_path, model, cparams_path),
+                           rec_path, bg)
     if args.json:      # the same with and without a recording: its size goes to stderr
         print_json(summary)
         if rec_info is not None:
@@ -331,6 +316,29 @@ def _run(args, rec_path, bg) -> int:
               file=sys.stderr)
         return 130
     return 0
+
+
+def _record(args, res, hips, summary, files, rec_path, bg) -> dict:
+    """Write the walk's recording (in the helper ``bg``, or in this process
+    when it is None); ``{"path", "bytes"}``."""
+    from hydrobiped import __version__
+    from hydrobiped.errors import defer_sigint
+    model_path, model, cparams_path = files
+    meta = {"command_line": " ".join(getattr(args, "argv", [])) or "hydrobiped walk",
+            "controller": summary["controller"], "seed": args.seed,
+            "package_version": __version__,
+            "model_file": str(model_path), "model_text": model.source,
+            "controller_params_file": str(cparams_path),
+            "controller_params_text": _read_text(cparams_path),
+            "interrupted": summary["interrupted"]}
+    runlog = build_runlog(res, hips, summary, meta, _score_start(res))
+    with defer_sigint():
+        if bg is None:
+            from hydrobiped.record.recording import record_run
+            info = record_run(runlog, rec_path)
+        else:
+            info = bg.write(runlog, rec_path)
+    return {"path": str(rec_path), "bytes": int(info.get("bytes", 0))}
 
 
 def _read_text(path) -> str:
