@@ -20,7 +20,9 @@ The reference is checked itself against the implicit scheme at 20 sub-steps
 The motion is fixed (prescribed); the controller closes its loop on each
 circuit's own pressures, so a choice's deviation includes what the
 controller made of it.  The log also counts the reference's PFCV switches
-(the poppet crossing mid-stroke), so the run is known to exercise them.
+(the poppet crossing mid-stroke), so the run is known to exercise them,
+and each choice's circuit sub-steps per physics step (a replay of its own
+commands, :func:`substeps_per_step`).
 
     python scripts/hip_integrator_accuracy.py [--steps 6] [--choices explicit:40 implicit:1 ...] [--json]
 """
@@ -91,6 +93,65 @@ def drive(motion: np.ndarray, choice: str, controller: str = "proposed",
     return out
 
 
+def _replay_setup(motion, choice, controller, seed):
+    from hydrobiped.joints.kernel import F_MAXH, F_SUB_DT
+    model = with_hip_integrator(load_model(robot_hip_model_path()), choice)
+    hips = HydraulicHips(controller, model=model, seed=seed, n_steps=len(motion))
+    att = hips._bound()
+    log = drive(motion, choice, controller, seed)
+    U = np.stack([log["n_cmd"], log["u1a"], log["u1b"]], 1)
+    return (att.Z[0].copy(), att.P[0], att.G[0], att.JF[0, F_SUB_DT], att.JF[0, F_MAXH],
+            U, log, hips.offset)
+
+
+def circuit_us_per_step(motion: np.ndarray, choice: str, controller: str = "proposed",
+                        seed: int = 0, repeats: int = 3) -> tuple[float, float]:
+    """Wall time of the circuit alone per physics step (the replay of
+    :func:`substeps_per_step`, the fastest of ``repeats``), and of the same
+    Python loop calling a compiled no-op instead (its overhead)."""
+    from numba import njit
+
+    from hydrobiped.hydraulics.circuit import MECH_PRESCRIBED, NACC, Z_OM, Z_TH, advance
+
+    @njit
+    def noop(z, u0, u1, P, g, dt, max_h, mode, acc):
+        return 1
+    z0, P, g, dt, max_h, U, _, off = _replay_setup(motion, choice, controller, seed)
+    best = {}
+    for name, fn in (("advance", advance), ("noop", noop)):
+        fn(z0.copy(), U[0], U[0], P, g, dt, max_h, MECH_PRESCRIBED, np.zeros(NACC))
+        for _ in range(repeats):
+            z, acc, u = z0.copy(), np.zeros(NACC), np.zeros(3)
+            t0 = time.perf_counter()
+            for k in range(len(motion)):
+                z[Z_TH], z[Z_OM] = motion[k, 1] - off, motion[k, 2]
+                u[:] = U[k]
+                fn(z, u, u, P, g, dt, max_h, MECH_PRESCRIBED, acc)
+            w = (time.perf_counter() - t0) / len(motion) * 1e6
+            best[name] = min(best.get(name, w), w)
+    return best["advance"], best["noop"]
+
+
+def substeps_per_step(motion: np.ndarray, choice: str, controller: str = "proposed",
+                      seed: int = 0) -> float:
+    """Mean number of circuit sub-steps per physics step that ``choice``
+    takes on ``motion`` (the implicit scheme's events and rejected steps
+    add to M).  The hip kernel drops :func:`circuit.advance`'s count, so the
+    circuit is replayed from the same start with the drive's own logged
+    commands and the same prescribed angle and rate: the same arithmetic in
+    the same order, hence the same states, counted."""
+    from hydrobiped.hydraulics.circuit import MECH_PRESCRIBED, NACC, Z_OM, Z_TH, advance
+    z, P, g, dt, max_h, U, log, off = _replay_setup(motion, choice, controller, seed)
+    acc, u, total = np.zeros(NACC), np.zeros(3), 0
+    for k in range(len(motion)):
+        z[Z_TH], z[Z_OM] = motion[k, 1] - off, motion[k, 2]
+        u[:] = U[k]
+        total += advance(z, u, u, P, g, dt, max_h, MECH_PRESCRIBED, acc)
+    if not np.array_equal(z[:4], [log[c][-1] for c in PRESSURES]):
+        raise RuntimeError(f"{choice}: the replay did not reproduce the drive")
+    return total / len(motion)
+
+
 def deviation(a: dict, ref: dict) -> dict:
     """Deviations of log ``a`` from ``ref`` (fractions; see the module doc)."""
     dp = np.stack([a[k] - ref[k] for k in PRESSURES])
@@ -119,8 +180,14 @@ def compare(motion: np.ndarray, choices, controller: str = "proposed", seed: int
             "peak_pressure_mpa": max(float(np.max(np.abs(ref[k]))) for k in PRESSURES) / 1e6,
             "peak_force_n": float(np.max(np.abs(ref["force"]))),
             "cross_check": {CROSS_CHECK: deviation(cross, ref)},
-            "choices": {c: dict(deviation(r, ref), us_per_step=r["us_per_step"])
+            "choices": {c: dict(deviation(r, ref), us_per_step=r["us_per_step"],
+                                substeps_per_step=substeps_per_step(motion, c, controller,
+                                                                    seed),
+                                circuit_us_per_step=circuit_us_per_step(motion, c, controller,
+                                                                        seed)[0])
                         for c, r in rows.items()},
+            "python_loop_us_per_step": circuit_us_per_step(motion, "explicit:40", controller,
+                                                           seed)[1],
             "reference_us_per_step": ref["us_per_step"]}
 
 
@@ -144,11 +211,15 @@ def main() -> None:
           f"PFCV switches {out['pfcv_switches_reference']}, peak pressure "
           f"{out['peak_pressure_mpa']:.2f} MPa, peak force {out['peak_force_n']:.0f} N")
     print(f"{'choice':<14}{'p RMS':>10}{'p max':>10}{'F RMS':>10}{'y RMS':>10}"
-          f"{'mode eq':>9}{'us/step':>9}")
+          f"{'mode eq':>9}{'us/step':>9}{'sub/step':>9}{'circuit':>9}")
     for c, r in {**out["cross_check"], **out["choices"]}.items():
         print(f"{c:<14}{r['pressure_rms']:10.2e}{r['pressure_max']:10.2e}"
               f"{r['force_rms']:10.2e}{r['poppet_rms']:10.2e}{r['mode_agreement']:9.4f}"
-              f"{r.get('us_per_step', float('nan')):9.1f}")
+              f"{r.get('us_per_step', float('nan')):9.1f}"
+              f"{r.get('substeps_per_step', float('nan')):9.3f}"
+              f"{r.get('circuit_us_per_step', float('nan')):9.2f}")
+    print(f"circuit us/step: the circuit replayed alone from Python, fastest of 3, "
+          f"including the loop's own {out['python_loop_us_per_step']:.2f} us/step")
     print("(fractions of the reference's peak pressure / peak force / the PFCV stroke; "
           "us/step: one hip from Python, not the walk's cost: see bench_walk.py)")
 

@@ -89,3 +89,11 @@ def test_implicit_converges_with_its_substeps(motion, reference):
     devs = [ACC["deviation"](ACC["drive"](motion, f"implicit:{m}"), reference)["pressure_rms"]
             for m in (1, 2, 4)]
     assert devs[0] > devs[1] > devs[2], devs
+
+
+def test_substep_count_replays_the_drive(motion):
+    """The count's replay reproduces the drive (checked inside, bit for
+    bit) and counts N for explicit, at least M for implicit."""
+    short = motion[:1500]
+    assert ACC["substeps_per_step"](short, "explicit:40") == 40.0
+    assert 1.0 <= ACC["substeps_per_step"](short, "implicit:1") < 1.5
