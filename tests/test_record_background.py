@@ -198,3 +198,15 @@ def test_ctrl_c_to_a_recorded_walk_with_the_helper(tmp_path):
     assert [q.name for q in tmp_path.iterdir()] == ["w.rrd"]
     with pytest.raises(ProcessLookupError):
         os.killpg(p.pid, 0)                      # the helper is gone with the walk
+
+
+def test_walk_error_after_the_helper_started_leaves_no_file(tmp_path, monkeypatch, capsys):
+    """The helper starts before the model file is read; a bad one is the
+    usual one-line error, exit 2, and no recording or temporary file."""
+    from hydrobiped.cli import main
+    monkeypatch.setenv("HYDROBIPED_RECORD_HELPER", "on")
+    assert main(["walk", "--quiet", "--steps", "1", "--model", str(tmp_path / "none.toml"),
+                 "--record", str(tmp_path / "w.rrd")]) == 2
+    err = capsys.readouterr().err
+    assert "cannot read model file" in err and "Traceback" not in err
+    assert [p.name for p in tmp_path.iterdir()] == []
