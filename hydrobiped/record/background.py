@@ -5,12 +5,19 @@ of what a recorded walk costs on top of an unrecorded one, and none of it
 depends on the run.  :class:`BackgroundRecorder` starts a helper process as
 soon as a recording is asked for; while the caller simulates, the helper
 imports rerun (and pyarrow, without its pandas probe when the caller asked
-for that), compiles the scene and writes a tiny throw-away recording to
-warm rerun's code paths, all on the other core.  :meth:`write` then hands
-the finished :class:`~hydrobiped.runlog.RunLog` over a pipe and the helper
-writes it with :func:`~hydrobiped.record.recording.record_run`, the same
-writer as in-process, so the file's content is the same (temporary name,
-then rename, as always); the caller waits for the file to be complete.
+for that), compiles the scene and either prepares the coming file (its
+run-independent part: stream, blueprint, scene geometry) or writes a tiny
+throw-away recording to warm rerun's code paths, on the other core when
+there is one.  :meth:`write` then hands the finished
+:class:`~hydrobiped.runlog.RunLog` over a pipe and the helper writes it with
+the same writer as in-process (:mod:`~hydrobiped.record.recording`), so the
+file's content is the same (temporary name, then rename, as always); the
+caller waits for the file to be complete.
+
+It moves work, it removes none, and adds the pickling of the run log: a
+gain only with a free core.  :func:`use_helper` is the command line's
+choice (``HYDROBIPED_RECORD_HELPER`` = ``auto``, ``on``, ``off``;
+docs/recording.md has the measurements).
 
 A thread was tried before and made the walk slower: an import holds the GIL,
 and the walk loop is Python around compiled calls.  A process shares
