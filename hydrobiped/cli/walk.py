@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -191,11 +192,11 @@ def walk_joint_series(res, mjcf) -> dict:
     else NaN).  Passive toes: no demand; torque of their spring-damper."""
     import mujoco
 
-    from hydrobiped.record.scene import scene_model
+    from hydrobiped.record.scene import hinge_joint_names, scene_model
     m = scene_model(mjcf)          # compiled once, shared with the recording's scene
     n = res.time.size
     hinge = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
-    names = [m.joint(j).name for j in hinge]
+    names = hinge_joint_names(m)   # the names the recording's helper prepares
     theta = np.stack([res.qpos[:, m.jnt_qposadr[j]] for j in hinge], 1)
     demand = np.full((n, len(hinge)), np.nan)
     tau = np.full((n, len(hinge)), np.nan)
@@ -249,6 +250,24 @@ def build_runlog(res, hips_obj, summary: dict, meta: dict, window_start: float):
 
 def run(args) -> int:
     rec_path = _check(args)
+    if rec_path is None:
+        return _run(args, None, None)
+    from hydrobiped.record.background import use_helper
+    if not use_helper(os.environ.get("HYDROBIPED_RECORD_HELPER", "auto")):
+        from hydrobiped.record import recording  # noqa: F401  (rerun before the run, not after)
+        return _run(args, rec_path, None)        # in this process (docs/recording.md)
+    from hydrobiped.params import models_dir
+    from hydrobiped.record.background import BackgroundRecorder
+    # the recorder's helper process imports rerun while the walk runs (issue
+    # 16); started first, before Pinocchio is imported (the scene is
+    # robot.model.SCENE_PATH, tested)
+    with BackgroundRecorder(mjcf=models_dir() / "scene.xml", prepare={
+            "path": rec_path, "kind": "walk", "series_hinges": True,
+            "joint_names": [f"{side}_hip_pitch" for side in ("left", "right")]}) as bg:
+        return _run(args, rec_path, bg)
+
+
+def _run(args, rec_path, bg) -> int:
     from hydrobiped.robot import walk as wk
     from hydrobiped.robot.hydraulic_hip import (HydraulicHips, load_robot_controller_params,
                                 robot_hip_model_path)
@@ -271,8 +290,6 @@ def run(args) -> int:
     def progress(frac):
         prog.update(100.0 * frac)
 
-    if rec_path is not None:
-        from hydrobiped.record import recording  # noqa: F401  (import rerun before the run, not after)
     res = wk.run_walk(steps=args.steps, step_length=args.step_length,
                       step_time=args.step_time, hip_actuator=hips, seed=args.seed,
                       progress=progress, pushes=args.push,
@@ -284,20 +301,8 @@ def run(args) -> int:
     summary["actuation"] = walk_actuation(res, hips, model)
     rec_info = None
     if rec_path is not None:
-        from hydrobiped import __version__
-        from hydrobiped.errors import defer_sigint
-        from hydrobiped.record.recording import record_run
-        meta = {"command_line": " ".join(getattr(args, "argv", [])) or "hydrobiped walk",
-                "controller": summary["controller"], "seed": args.seed,
-                "package_version": __version__,
-                "model_file": str(model_path), "model_text": model.source,
-                "controller_params_file": str(cparams_path),
-                "controller_params_text": _read_text(cparams_path),
-                "interrupted": interrupted}
-        runlog = build_runlog(res, hips, summary, meta, _score_start(res))
-        with defer_sigint():
-            info = record_run(runlog, rec_path)
-        rec_info = {"path": str(rec_path), "bytes": int(info.get("bytes", 0))}
+        rec_info = _record(args, res, hips, summary, (model_path, model, cparams_path),
+                           rec_path, bg)
     if args.json:      # the same with and without a recording: its size goes to stderr
         print_json(summary)
         if rec_info is not None:
@@ -311,6 +316,29 @@ def run(args) -> int:
               file=sys.stderr)
         return 130
     return 0
+
+
+def _record(args, res, hips, summary, files, rec_path, bg) -> dict:
+    """Write the walk's recording (in the helper ``bg``, or in this process
+    when it is None); ``{"path", "bytes"}``."""
+    from hydrobiped import __version__
+    from hydrobiped.errors import defer_sigint
+    model_path, model, cparams_path = files
+    meta = {"command_line": " ".join(getattr(args, "argv", [])) or "hydrobiped walk",
+            "controller": summary["controller"], "seed": args.seed,
+            "package_version": __version__,
+            "model_file": str(model_path), "model_text": model.source,
+            "controller_params_file": str(cparams_path),
+            "controller_params_text": _read_text(cparams_path),
+            "interrupted": summary["interrupted"]}
+    runlog = build_runlog(res, hips, summary, meta, _score_start(res))
+    with defer_sigint():
+        if bg is None:
+            from hydrobiped.record.recording import record_run
+            info = record_run(runlog, rec_path)
+        else:
+            info = bg.write(runlog, rec_path)
+    return {"path": str(rec_path), "bytes": int(info.get("bytes", 0))}
 
 
 def _read_text(path) -> str:
