@@ -22,11 +22,12 @@ Procedure (:func:`diagnose`; the README's diagnosis section says why):
    ``none`` fit leaves almost as uncertain as its prior is held at the
    nominal value for every candidate.
 5. **Candidates**: ``none``, each observable single effect (start from a
-   5-point scan of its main parameter), then the best single paired with each
-   of the next two (start from both singles' fits; never the two leaks with valves open,
-   which act alike there), each by a growing-horizon least-squares
-   fit (:mod:`hydrobiped.ident.fit`), candidates of a stage in parallel
-   processes (:mod:`hydrobiped.ident.search`).
+   5-point scan of its main parameter), then the best single paired with
+   every other single (start from the best single's fit with the added
+   effect's main parameter scanned; never the two leaks with valves open,
+   which act alike there), and the equivalent-leak swap of a winning pair;
+   each by a growing-horizon least-squares fit (:mod:`hydrobiped.ident.fit`),
+   candidates of a stage in parallel processes (:mod:`hydrobiped.ident.search`).
 6. **Criterion**: BIC of the whitened validation residual.  A single effect
    is named only if it beats ``none`` by more than ``DELTA_BIC`` (10); a pair
    only if it beats ``none`` and both its singles by that margin.  ``none``
@@ -51,7 +52,7 @@ from hydrobiped.ident.dataset import DataError, Dataset
 from hydrobiped.ident.fit import (CHANNELS, Candidate, FitProblem, cause_name, criterion, fill,
                            final_lsq, judge, score)
 from hydrobiped.ident.search import (NONE_REFRESH, Workers, available_cores, fit_none, fit_pairs,
-                              fit_singles)
+                              fit_singles, fit_swaps)
 from hydrobiped.ident.effects import apply_effect, get_effect, observable_effects
 from hydrobiped.ident.noise_model import DETREND_S, fit_noise_model, white_noise_model
 from hydrobiped.runlog import PRESSURE_COLUMNS
@@ -343,8 +344,17 @@ def _search(prob, pool, max_nfev, horizons, dt, say, names, pairs, scenario):
     noise_m = _noise_from_best(prob, [c0] + singles + doubles, dt)
     for c in [c0] + singles + doubles:
         judge(c, noise_m, prob, noise_m.inflation())
-        if c is not c0:
-            _say_candidate(say, c)
+    if doubles:
+        # the equivalent-leak swap of a winning pair, fitted so that it can
+        # be named or listed as equivalent (judged with the same noise model)
+        best = select(c0, singles, doubles)[0]
+        swaps = fit_swaps(prob, best, {c.effects for c in doubles}, max_nfev, horizons, pool,
+                          scenario)
+        for c in swaps:
+            judge(c, noise_m, prob, noise_m.inflation())
+        doubles = doubles + swaps
+    for c in singles + doubles:
+        _say_candidate(say, c)
     return c0, held, singles, doubles, noise_m
 
 

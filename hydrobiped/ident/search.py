@@ -23,9 +23,8 @@ from hydrobiped.ident.fit import (Candidate, FitProblem, fill, final_lsq, fit, r
                            timed)
 from hydrobiped.ident.effects import EQUIVALENT, get_effect
 
-__all__ = ["fit_none", "fit_singles", "fit_pairs", "available_cores", "PAIR_POOL", "Workers"]
+__all__ = ["fit_none", "fit_singles", "fit_pairs", "fit_swaps", "available_cores", "Workers"]
 
-PAIR_POOL = 3          # pairs: the best single with each of the next two
 NONE_REFRESH = 0       # `none`, the reference: forward differences at every last-horizon step
 SCAN_POINTS = 5
 _PROB: FitProblem | None = None
@@ -122,26 +121,40 @@ def fit_none(prob: FitProblem, max_nfev: int, horizons, pool: Workers) -> Candid
     return timed(prob, score(prob, c), t0, n0)
 
 
-def _scan_starts(prob: FitProblem, name: str, x_nuis: np.ndarray, h0: int):
-    """Starts of a single effect: a coarse scan of its main parameter."""
-    e = get_effect(name)
+def _scan_starts(prob: FitProblem, effects: tuple[str, ...], added: str, scales: dict,
+                 vals: dict, h0: int, extra=()):
+    """Starts of a candidate ``effects``: the ``base`` fit (nuisance factors
+    ``scales``, effect values ``vals``, SI) with the ``added`` effect's main
+    parameter scanned coarsely (``SCAN_POINTS``, geometric over the plausible
+    range widened 3x) on the first horizon ``h0``; its other parameters at
+    the low end of their plausible range.  ``extra``: further start vectors
+    compared on the same horizon.  Returns the best start, plus the best
+    scan point that is a separate local minimum (more than one grid step
+    from the best)."""
+    e = get_effect(added)
     p = e.primary
     lo_p, hi_p = p.plausible
     grid = np.geomspace(max(lo_p / 3.0, p.lo * 10), min(hi_p * 3.0, p.hi / 10), SCAN_POINTS)
     prob.set_horizon(h0)
-    scales = {nu.name: math.exp(v) for nu, v in zip(prob.active, x_nuis)}
     xs, costs = [], []
     for v in grid:
-        vals = {q.name: (v if q is p else q.plausible[0] + 1e-3 * q.scale) for q in e.params}
-        xs.append(prob.x_from((name,), scales, vals))
-        r = prob.resid((name,), xs[-1])
+        va = dict(vals)
+        va.update({q.name: (v if q is p else q.plausible[0] + 1e-3 * q.scale) for q in e.params})
+        xs.append(prob.x_from(effects, scales, va))
+        r = prob.resid(effects, xs[-1])
         costs.append(float(r @ r))
-    order = np.argsort(costs)
-    starts = [xs[order[0]]]
     n = len(grid)
+    ex_costs = []
+    for x in extra:
+        r = prob.resid(effects, x)
+        ex_costs.append(float(r @ r))
+    i0 = int(np.argmin(costs))
+    starts = [xs[i0]]
+    if ex_costs and min(ex_costs) < costs[i0]:
+        starts = [extra[int(np.argmin(ex_costs))]]
     for i in range(n):
         locmin = (i == 0 or costs[i] < costs[i - 1]) and (i == n - 1 or costs[i] < costs[i + 1])
-        if locmin and abs(i - order[0]) > 1:
+        if locmin and abs(i - i0) > 1:
             starts.append(xs[i])
             break
     return starts
@@ -151,7 +164,8 @@ def _single_task(args) -> Candidate:
     name, x_none, none_cost, max_nfev, horizons = args
     prob = _PROB
     t0, n0 = time.perf_counter(), prob.nsim
-    starts = _scan_starts(prob, name, x_none, horizons[0])
+    scales = {nu.name: math.exp(v) for nu, v in zip(prob.active, x_none)}
+    starts = _scan_starts(prob, (name,), name, scales, {}, horizons[0])
     res = fit(prob, (name,), starts, max_nfev, horizons)
     if res.cost > none_cost:
         # nested models: the effect switched off reproduces `none`
@@ -169,24 +183,22 @@ def fit_singles(prob, none: Candidate, names, max_nfev, horizons, pool) -> list[
 
 
 def _pair_task(args) -> Candidate:
-    pair, a, b, max_nfev, horizons = args
+    """A pair, fitted like a single over the growing horizons: started from
+    the ``base`` single's fit (its nuisances and effect values) with the
+    ``added`` effect's main parameter scanned on the first horizon (also
+    compared there: both singles' fits combined, ``combined``)."""
+    pair, base, added, combined, max_nfev, horizons = args
     prob = _PROB
     t0, n0 = time.perf_counter(), prob.nsim
-    na = len(prob.active)
-    first, second = (a, b) if a.train_rss <= b.train_rss else (b, a)
-    xs = {}
-    for c in (a, b):
-        xs[c.effects[0]] = c.x[na:]
-    x0 = np.concatenate([first.x[:na]] + [xs[n] for n in pair])
-    prob.set_horizon(horizons[-1])
-    res = final_lsq(prob, pair, x0, max_nfev)
-    if 2.0 * res.cost > first.train_rss:
-        other = tuple(n for n in pair if n != first.effects[0])
-        xo = _off(prob, pair, first.x, other)
-        if pair[0] != first.effects[0]:       # keep the layout order of `pair`
-            k1 = len(prob.layout(other))
-            xo = np.concatenate([xo[:na], xo[-k1:], xo[na:-k1]])
-        res2 = final_lsq(prob, pair, xo, max_nfev)
+    starts = _scan_starts(prob, pair, added, base.scales, base.params, horizons[0],
+                          [combined] if combined is not None else [])
+    res = fit(prob, pair, starts, max_nfev, horizons)
+    if 2.0 * res.cost > base.train_rss:
+        # nested models: the added effect switched off reproduces the base single
+        vals = dict(base.params)
+        vals.update({q.name: q.lo for q in get_effect(added).params})
+        prob.set_horizon(horizons[-1])
+        res2 = final_lsq(prob, pair, prob.x_from(pair, base.scales, vals), max_nfev)
         res = res2 if res2.cost < res.cost else res
     c = score(prob, fill(prob, Candidate(pair), res))
     for sub in ((), (pair[0],), (pair[1],)):
@@ -194,20 +206,71 @@ def _pair_task(args) -> Candidate:
     return timed(prob, c, t0, n0)
 
 
+def _equivalent_of(name: str, scenario: str) -> str | None:
+    """The law that acts like ``name`` in this scenario (the other leak with
+    valves open), or None."""
+    for pair in EQUIVALENT.get(scenario, ()):
+        if name in pair:
+            return pair[1] if name == pair[0] else pair[0]
+    return None
+
+
 def pair_list(singles: list[Candidate], scenario: str) -> list[tuple[str, str]]:
-    """The best single (by the validation criterion) paired with each of the
-    next ``PAIR_POOL - 1`` that is not its equivalent law in this scenario
-    (the two leaks with valves open: such a pair cannot be told apart)."""
+    """The best single (by the validation criterion) paired with every other
+    single that is not its equivalent law in this scenario (the two leaks
+    with valves open: such a pair cannot be told apart)."""
     order = [c.effects[0] for c in sorted(singles, key=lambda c: c.criterion)]
     if not order:
         return []
-    same = {p for pair in EQUIVALENT.get(scenario, ()) if order[0] in pair for p in pair}
-    others = [n for n in order[1:] if n not in same][:PAIR_POOL - 1]
-    return [tuple(sorted((order[0], other))) for other in others]
+    same = {order[0], _equivalent_of(order[0], scenario)}
+    return [tuple(sorted((order[0], other))) for other in order[1:] if other not in same]
+
+
+def _combined(prob: FitProblem, pair, a: Candidate, b: Candidate) -> np.ndarray:
+    """Both singles' fits in one start vector (nuisances of the better one)."""
+    first = a if a.train_rss <= b.train_rss else b
+    vals = dict(a.params)
+    vals.update(b.params)
+    return prob.x_from(pair, first.scales, vals)
 
 
 def fit_pairs(prob, singles: list[Candidate], max_nfev, horizons, pool,
               scenario: str) -> list[Candidate]:
+    """Every pair of the best single (the base: its fit, the other effect
+    scanned) with another single."""
     by = {c.effects[0]: c for c in singles}
-    tasks = [(p, by[p[0]], by[p[1]], max_nfev, horizons) for p in pair_list(singles, scenario)]
+    best = min(singles, key=lambda c: c.criterion).effects[0]
+    tasks = []
+    for p in pair_list(singles, scenario):
+        added = p[1] if p[0] == best else p[0]
+        tasks.append((p, by[best], added, _combined(prob, p, by[p[0]], by[p[1]]),
+                      max_nfev, horizons))
     return pool.map(_pair_task, tasks)
+
+
+def swap_tasks(winner: Candidate, fitted, scenario: str, max_nfev, horizons) -> list:
+    """The equivalent-leak swap of a winning pair (with valves open, the
+    pump leak for the piston leak or back), when it was not fitted: started
+    from the winner's fit of the other effect, the swapped leak scanned."""
+    if len(winner.effects) != 2:
+        return []
+    out = []
+    for i, name in enumerate(winner.effects):
+        alt = _equivalent_of(name, scenario)
+        if alt is None:
+            continue
+        keep = winner.effects[1 - i]
+        pair = tuple(sorted((keep, alt)))
+        if pair in fitted or alt == keep:
+            continue
+        base = Candidate((keep,), scales=dict(winner.scales),
+                         params={q.name: winner.params[q.name]
+                                 for q in get_effect(keep).params},
+                         train_rss=winner.train_rss)
+        out.append((pair, base, alt, None, max_nfev, horizons))
+    return out
+
+
+def fit_swaps(prob, winner: Candidate, fitted, max_nfev, horizons, pool,
+              scenario: str) -> list[Candidate]:
+    return pool.map(_pair_task, swap_tasks(winner, fitted, scenario, max_nfev, horizons))
