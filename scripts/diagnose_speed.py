@@ -3,8 +3,8 @@
 
 Writes bench-like datasets with ``hydrobiped make-data`` (rig constants off
 the nominal, pressure offsets, coloured noise, a finer sub-step;
-bench-open-loop, the costlier scenario: five single effects, two pairs, five
-rig constants; and valves-closed: three singles, two pairs), then runs
+bench-open-loop, the costlier scenario: five single effects, three or four
+pairs, five rig constants; and valves-closed: three singles, two pairs), then runs
 ``hydrobiped diagnose --json --quiet`` ``--repeat`` times on each and prints
 the wall time, the CPU time of the diagnose process and its workers, the
 machine's load average, and the medians.  Target (issue 13): at most 30 s on
@@ -13,9 +13,10 @@ time follows the load: the CPU time / cores is the figure for an idle
 machine.
 
 Baseline measured in the same run (``--baseline-repeat`` times, default 1):
-the same diagnosis with the previous last-horizon setting (forward-difference
-Jacobians at every step for every candidate, ``FINAL_REFRESH = 0``), and the
-CPU time of one plain replay of the 12 s dataset (the unit every fit is made
+the same diagnosis with the model's own (explicit) integrator everywhere,
+``JAC_CHEAP = COARSE_CHEAP = False`` (no cheaper implicit scheme for the
+Jacobian columns, the start scans and the shorter horizons), and the CPU
+time of one plain replay of the 12 s dataset (the unit every fit is made
 of); the script prints the ratios.
 
     .venv/bin/python scripts/diagnose_speed.py [--repeat 3] [--scenario bench-open-loop]
@@ -50,9 +51,10 @@ from hydrobiped.ident import fit as diagnose_fit
 from hydrobiped.ident.dataset import read_dataset
 from hydrobiped.ident.diagnose import diagnose
 from hydrobiped.params import load_model
-diagnose_fit.FINAL_REFRESH = 0
+diagnose_fit.JAC_CHEAP = diagnose_fit.COARSE_CHEAP = False
 d = diagnose(read_dataset(sys.argv[1]), load_model())
-print(json.dumps({"cause": d.cause, "gain": d.gain, "workers": d.workers}))
+print(json.dumps({"cause": d.cause, "gain": d.gain, "workers": d.workers,
+                  "parameters": d.best.params}))
 """
 REPLAY = """
 import sys, time
@@ -81,7 +83,8 @@ def timed_run(cmd: list[str], label: str) -> tuple[float, float, dict]:
     res = json.loads(out.strip().splitlines()[-1] if label == "baseline" else out)
     print(f"  {label}: {wall:.1f} s wall, {cpu:.1f} s CPU ({res['workers']} workers), "
           f"load average {os.getloadavg()[0]:.1f}, cause {res['cause']}, "
-          f"gain {100 * res['gain']:.1f} %", flush=True)
+          f"gain {100 * res['gain']:.1f} %, "
+          + ", ".join(f"{k} {v:.4g}" for k, v in res["parameters"].items()), flush=True)
     return wall, cpu, res
 
 

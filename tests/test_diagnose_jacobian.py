@@ -46,3 +46,47 @@ def test_reused_jacobian_is_the_forward_difference_one(prob, refresh):
     if res.jac_fd is not None:
         np.testing.assert_array_equal(res.jac_fd, fresh)
     assert res.x[-1] > np.log(0.01 / 0.02) + 0.1     # the fit moved tau_m towards 0.03
+
+
+@pytest.fixture(scope="module")
+def prob_open():
+    m = load_model()
+    cols, side, _ = make_dataset(m, "bench-open-loop",
+                                 {"cylinder_friction": {"F_c": 40.0, "b_c": 200.0}}, 0.02,
+                                 seed=6, duration=2.0, bulk_scale=0.96)
+    ds = Dataset(Path("jac-open.csv"), cols, side)
+    chans, noise, sc, _, dec, n_train, n_val = _setup(ds, m, None)
+    active = [nu for nu in NUISANCES if sc in nu.scenarios]
+    p = FitProblem(ds, m, chans, [noise[c] for c in chans], n_train, n_val, dec, active,
+                   white_noise_model(len(chans)))
+    p.set_horizon(n_train)
+    return p
+
+
+@pytest.mark.parametrize("which", ["valves-closed", "bench-open-loop"])
+def test_cheap_jacobian_against_the_explicit_one(prob, prob_open, which, monkeypatch):
+    """The Jacobian columns from the cheaper implicit scheme (JAC_CHEAP)
+    against forward differences of the explicit scheme at the same point
+    and steps (the independent truth): each column within 5 % of its norm,
+    and the Gauss-Newton step they give within 0.5 % (measured: columns
+    within 0.42 % (valves closed) and 0.04 % (open loop), steps 1.5e-4 and 7.7e-5)."""
+    from hydrobiped.ident import fit as fitmod
+    p = prob if which == "valves-closed" else prob_open
+    eff = ("motor_lag",) if which == "valves-closed" else ("cylinder_friction",)
+    vals = {"tau_m": 0.025} if which == "valves-closed" else {"F_c": 30.0, "b_c": 150.0}
+    x = p.x_from(eff, {nu.name: 1.02 for nu in p.active}, vals)
+    f0 = p.resid(eff, x)
+    _, hi = p.bounds(eff)
+    run = lambda tasks: [resid_task(p, t) for t in tasks]     # noqa: E731
+    monkeypatch.setattr(fitmod, "JAC_CHEAP", True)
+    cheap = fd_jacobian(p, eff, x, f0, hi, run)
+    monkeypatch.setattr(fitmod, "JAC_CHEAP", False)
+    exact = fd_jacobian(p, eff, x, f0, hi, run)
+    assert not np.array_equal(cheap, exact)           # really another scheme
+    col = np.linalg.norm(cheap - exact, axis=0) / np.linalg.norm(exact, axis=0)
+    print(which, "column deviation", np.round(col, 4))
+    assert np.all(col < 0.05), col
+    step = lambda J: np.linalg.lstsq(J, -f0, rcond=None)[0]     # noqa: E731
+    s_c, s_e = step(cheap), step(exact)
+    print(which, "step deviation", np.linalg.norm(s_c - s_e) / np.linalg.norm(s_e))
+    assert np.linalg.norm(s_c - s_e) <= 0.005 * np.linalg.norm(s_e), (s_c, s_e)

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import least_squares
 
+from hydrobiped.hydraulics.circuit import with_integrator
 from hydrobiped.ident.calibration import NUISANCES, apply_nuisances, profile_offsets
 from hydrobiped.ident.dataset import Dataset
 from hydrobiped.ident.effects import apply_effect, get_effect
@@ -46,6 +47,14 @@ FINAL_TOL = 1e-6
 DIFF_STEP = 1e-2
 BROYDEN_REFRESH = 3     # forward-difference Jacobian every 3rd accepted step
 FINAL_REFRESH = 3       # the same on the last horizon (0: forward differences every step)
+# The cheaper forward model (the implicit TR-BDF2 scheme, 1 ms sub-steps, about
+# 2.6x cheaper than the explicit 25 us one) where only a search direction or a
+# start is needed: the forward-difference Jacobian columns (JAC_CHEAP) and the
+# start scans and shorter horizons (COARSE_CHEAP).  Every residual a step is
+# accepted on, every score and the criterion use the model's own integrator.
+# Accuracy against the explicit scheme: docs/diagnosis.md, Speed.
+JAC_CHEAP = True
+COARSE_CHEAP = True
 
 
 def cause_name(effects) -> str:
@@ -122,6 +131,7 @@ class FitProblem:
         self.meas = np.column_stack([ds.columns[c] for c in chans])
         self.pidx = [j for j, c in enumerate(chans) if c in OFFSET_ATTR]
         self.nsim = 0
+        self.cheap = False                    # simulate with the cheaper scheme
         self.set_horizon(n_train)
 
     def set_horizon(self, n: int) -> None:
@@ -140,7 +150,7 @@ class FitProblem:
             vals.setdefault(e.name, {})[p.name] = p.scale * (math.exp(xi) if p.log else xi)
         for name, v in vals.items():
             m = apply_effect(m, name, v)
-        return m
+        return with_integrator(m, "implicit") if self.cheap else m
 
     def simulate(self, m: Model, ds: Dataset) -> np.ndarray:
         self.nsim += 1
@@ -244,18 +254,30 @@ def prob_functions(prob: FitProblem, effects, lo, hi, jac_map, refresh: int = 0)
 
 def fd_jacobian(prob, effects, x, f0, hi, jac_map) -> np.ndarray:
     """Forward differences, step DIFF_STEP max(1, |x|), reversed at the upper
-    bound; columns evaluated by ``jac_map`` (possibly in parallel)."""
+    bound; columns evaluated by ``jac_map`` (possibly in parallel).  With
+    ``JAC_CHEAP`` (or on a coarse stage) the differences are taken of the
+    cheaper scheme, its own residual at ``x`` included (one more cheap
+    simulation instead of ``f0``)."""
     h = DIFF_STEP * np.maximum(1.0, np.abs(x))
     h = np.where(x + h > hi, -h, h)
     xs = [x + np.eye(x.size)[i] * h[i] for i in range(x.size)]
-    rs = jac_map([(tuple(effects), prob.n_fit, xi) for xi in xs])
+    cheap = JAC_CHEAP or prob.cheap
+    if cheap:
+        xs = [np.array(x)] + xs
+    rs = jac_map([(tuple(effects), prob.n_fit, xi, cheap) for xi in xs])
+    if cheap:
+        f0, rs = rs[0], rs[1:]
     return np.column_stack([(r - f0) / hh for r, hh in zip(rs, h)])
 
 
 def resid_task(prob: FitProblem, args) -> np.ndarray:
-    effects, n_fit, x = args
+    effects, n_fit, x, cheap = args
     prob.set_horizon(n_fit)
-    return prob.resid(effects, x)
+    was, prob.cheap = prob.cheap, cheap
+    try:
+        return prob.resid(effects, x)
+    finally:
+        prob.cheap = was
 
 
 def fit(prob: FitProblem, effects, starts, max_nfev: int, horizons, jac_map=None,
@@ -269,6 +291,7 @@ def fit(prob: FitProblem, effects, starts, max_nfev: int, horizons, jac_map=None
     the reference every candidate must beat, uses 0: every step).  Returns
     the last result."""
     prob.set_horizon(horizons[0])
+    prob.cheap = COARSE_CHEAP and len(horizons) > 1
     best = None
     for x0 in starts:
         res = lsq(prob, effects, x0, max_nfev, jac_map=jac_map, refresh=BROYDEN_REFRESH)
@@ -288,7 +311,9 @@ def final_lsq(prob: FitProblem, effects, x0, max_nfev: int, jac_map=None,
     """The fit on the whole training window (the current horizon):
     tolerance ``FINAL_TOL``, forward-difference Jacobians refreshed every
     ``refresh``-th accepted step (default ``FINAL_REFRESH``), Broyden
-    updates in between (0: forward differences at every step)."""
+    updates in between (0: forward differences at every step); the
+    residuals by the model's own integrator."""
+    prob.cheap = False
     return lsq(prob, effects, x0, max_nfev, FINAL_TOL, jac_map,
                FINAL_REFRESH if refresh is None else refresh)
 
@@ -334,6 +359,7 @@ def score(prob: FitProblem, c: Candidate, x=None) -> Candidate:
     window); keep the training, validation and test residuals (normalised,
     decimated) for the criterion and the test RMS per channel."""
     x = c.x if x is None else x
+    prob.cheap = False
     s = prob.simulate(prob.model_at(c.effects, x), prob.ds)
     o = prob.offsets(s, prob.n_train)
     nt = prob.meas.shape[0]

@@ -18,6 +18,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
+import hydrobiped.ident.fit as fitmod
 from hydrobiped.ident.calibration import get_nuisance
 from hydrobiped.ident.fit import (Candidate, FitProblem, fill, final_lsq, fit, resid_task, score,
                            timed)
@@ -136,6 +137,7 @@ def _scan_starts(prob: FitProblem, effects: tuple[str, ...], added: str, scales:
     lo_p, hi_p = p.plausible
     grid = np.geomspace(max(lo_p / 3.0, p.lo * 10), min(hi_p * 3.0, p.hi / 10), SCAN_POINTS)
     prob.set_horizon(h0)
+    prob.cheap = fitmod.COARSE_CHEAP
     xs, costs = [], []
     for v in grid:
         va = dict(vals)
