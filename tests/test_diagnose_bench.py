@@ -12,7 +12,7 @@ level (0.01-0.03 MPa, 0.01-0.03 deg) coloured with a random correlation time
 plausible range (b_c uniform).  diagnose gets the nominal model and the data,
 nothing else.
 
-Cases: 20, both scenarios, none, singles and pairs; the four the method
+Cases: 20, both scenarios, none, singles and pairs; the two the method
 gets wrong are strict xfails with their measured numbers (``MISSES``).  Datasets are 6 s at
 1 kHz (valves-closed) and 5 s (bench-open-loop), shorter than the 12 s a user
 would record, to fit the test budget; the benchmark
@@ -59,27 +59,23 @@ CASES = [
 IDS = [f"{i:02d}-{sc}-{'+'.join(e) or 'none'}" for i, (sc, e) in enumerate(CASES)]
 
 # Misses, measured (deterministic; kept as strict xfail with the numbers).
-# All four are entrained air with valves open.  scripts/diagnose_air_misses.py
-# fits the true candidate from the truth on the same problem (an oracle) and
-# shows that the data do identify it in 16 and 18 (search defects: the pair
-# fit stalls, or the true pair is never tried), that 19 is the equivalent
-# leak pair with the true one never tried, and that 12 is named right with
-# the search at the oracle's optimum but a drifting long forecast.
+# Both are entrained air with valves open.  16 and 18 were misses of the
+# earlier pair search (the pair fit stalled, or the true pair was never
+# tried); the pair search of docs/diagnosis.md (the best single's fit as the
+# start with the added effect scanned, every other single, the leak swap)
+# names them right now.  scripts/diagnose_air_misses.py: 12 is named right
+# with the search at the oracle's optimum but a drifting long forecast; in
+# 19 the other leak's pair wins on the validation part by more than the
+# equivalence margin, so the true pair is not listed as equivalent.
 MISSES = {
     "12-bench-open-loop-entrained_air": "named entrained_air, x0 -1.4 %, but the test-part "
-    "gain is 37.2 % against the nominal model and -36.0 % against calibrated none (K fitted "
-    "x0.926, true x0.937; the search's training optimum is the oracle's, train RSS 32538.7 "
-    "both: the long open-loop forecast drifts)",
-    "16-bench-open-loop-entrained_air+motor_lag": "named entrained_air (BIC 6985.8); the "
-    "pair's fit from the singles' starts stalls at train RSS 41132 / BIC 9184.7, the oracle "
-    "from the truth reaches 18650 / 866.2 (a search defect)",
-    "18-bench-open-loop-cylinder_friction+entrained_air": "named cylinder_friction+"
-    "internal_leakage (BIC 646.1); the air single ranks last (x0 x3 off, K at its bound), so "
-    "the true pair is never tried: oracle BIC 21.6 (a search defect)",
+    "gain is 37.5 % against the nominal model and -35.4 % against calibrated none (K fitted "
+    "x0.926, true x0.937; the search's training optimum is the oracle's: the long open-loop "
+    "forecast drifts)",
     "19-bench-open-loop-entrained_air+internal_leakage": "named entrained_air+pump_leakage "
-    "(the other leak, BIC 273.1); the true pair is never tried (internal_leakage ranks last "
-    "as a single), oracle BIC 417.3 with the same train RSS (45220 vs 45211), so not listed "
-    "as equivalent",
+    "(the other leak, validation BIC 300.5, train RSS 45210.3); the true pair is fitted "
+    "(train RSS 45219.2) but its validation BIC 385.6 is 85 above the winner's, beyond the "
+    "equivalence margin of 10, so it is not listed as equivalent",
 }
 PARAMS = [pytest.param(sc, e, id=i, marks=[pytest.mark.xfail(strict=True, reason=MISSES[i])]
                        if i in MISSES else []) for (sc, e), i in zip(CASES, IDS)]

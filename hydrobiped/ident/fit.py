@@ -53,7 +53,7 @@ FINAL_REFRESH = 3       # the same on the last horizon (0: forward differences e
 # start scans and shorter horizons (COARSE_CHEAP).  Every residual a step is
 # accepted on, every score and the criterion use the model's own integrator.
 # Accuracy against the explicit scheme: docs/diagnosis.md, Speed.
-JAC_CHEAP = True
+JAC_CHEAP = False       # measured: 22 % less CPU, but capped fits converge less (docs/diagnosis.md)
 COARSE_CHEAP = True
 
 
@@ -281,7 +281,7 @@ def resid_task(prob: FitProblem, args) -> np.ndarray:
 
 
 def fit(prob: FitProblem, effects, starts, max_nfev: int, horizons, jac_map=None,
-        final_refresh: int | None = None):
+        final_refresh: int | None = None, reject=None):
     """Growing-horizon fit: every start on the first horizon, the best one
     refined on each longer horizon up to the whole training window (the
     long-horizon simulation error of the lightly damped bench is sharply
@@ -289,7 +289,8 @@ def fit(prob: FitProblem, effects, starts, max_nfev: int, horizons, jac_map=None
     shorter horizons; on the last one (:func:`final_lsq`) forward differences
     every ``final_refresh``-th step (default ``FINAL_REFRESH``, 3; ``none``,
     the reference every candidate must beat, uses 0: every step).  Returns
-    the last result."""
+    the last result, or None when ``reject(x)`` is true after the first
+    horizon (a hopeless candidate, not fitted further)."""
     prob.set_horizon(horizons[0])
     prob.cheap = COARSE_CHEAP and len(horizons) > 1
     best = None
@@ -297,6 +298,8 @@ def fit(prob: FitProblem, effects, starts, max_nfev: int, horizons, jac_map=None
         res = lsq(prob, effects, x0, max_nfev, jac_map=jac_map, refresh=BROYDEN_REFRESH)
         if best is None or res.cost < best.cost:
             best = res
+    if reject is not None and len(horizons) > 1 and reject(best.x):
+        return None
     for h in horizons[1:]:
         prob.set_horizon(h)
         if h == horizons[-1]:

@@ -28,6 +28,7 @@ __all__ = ["fit_none", "fit_singles", "fit_pairs", "fit_swaps", "available_cores
 
 NONE_REFRESH = 0       # `none`, the reference: forward differences at every last-horizon step
 SCAN_POINTS = 5
+REJECT_FLOOR = 10.0    # a pair whose added effect falls below 10x its hard bound is dropped
 _PROB: FitProblem | None = None
 
 
@@ -194,7 +195,9 @@ def _pair_task(args) -> Candidate:
     t0, n0 = time.perf_counter(), prob.nsim
     starts = _scan_starts(prob, pair, added, base.scales, base.params, horizons[0],
                           [combined] if combined is not None else [])
-    res = fit(prob, pair, starts, max_nfev, horizons)
+    res = fit(prob, pair, starts, max_nfev, horizons, reject=_switched_off(prob, pair, added))
+    if res is None:
+        return None
     if 2.0 * res.cost > base.train_rss:
         # nested models: the added effect switched off reproduces the base single
         vals = dict(base.params)
@@ -206,6 +209,18 @@ def _pair_task(args) -> Candidate:
     for sub in ((), (pair[0],), (pair[1],)):
         _alike(prob, c, sub)
     return timed(prob, c, t0, n0)
+
+
+def _switched_off(prob: FitProblem, pair, added: str):
+    """Early rejection of a hopeless pair: after the first horizon the added
+    effect's main parameter is below ``REJECT_FLOOR`` times its hard lower
+    bound (at least 30x below its plausible range, under the lowest scan
+    point): the fit has switched the added effect off on that window, the
+    pair has become its base single, which it must beat by ``DELTA_BIC``."""
+    p = get_effect(added).primary
+    i = len(prob.active) + [q for _, q in prob.layout(pair)].index(p)
+    floor = math.log(REJECT_FLOOR * p.lo / p.scale) if p.log else REJECT_FLOOR * p.lo / p.scale
+    return lambda x: x[i] < floor
 
 
 def _equivalent_of(name: str, scenario: str) -> str | None:
@@ -247,7 +262,7 @@ def fit_pairs(prob, singles: list[Candidate], max_nfev, horizons, pool,
         added = p[1] if p[0] == best else p[0]
         tasks.append((p, by[best], added, _combined(prob, p, by[p[0]], by[p[1]]),
                       max_nfev, horizons))
-    return pool.map(_pair_task, tasks)
+    return [c for c in pool.map(_pair_task, tasks) if c is not None]
 
 
 def swap_tasks(winner: Candidate, fitted, scenario: str, max_nfev, horizons) -> list:
@@ -275,4 +290,5 @@ def swap_tasks(winner: Candidate, fitted, scenario: str, max_nfev, horizons) -> 
 
 def fit_swaps(prob, winner: Candidate, fitted, max_nfev, horizons, pool,
               scenario: str) -> list[Candidate]:
-    return pool.map(_pair_task, swap_tasks(winner, fitted, scenario, max_nfev, horizons))
+    return [c for c in pool.map(_pair_task, swap_tasks(winner, fitted, scenario, max_nfev,
+                                                       horizons)) if c is not None]
