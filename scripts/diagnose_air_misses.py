@@ -1,8 +1,9 @@
 #!/usr/bin/env python
-"""Why the entrained-air cases with valves open are missed (issue 13).
+"""Why the entrained-air cases with valves open were missed (issue 13).
 
 For each bench-like test case with entrained air and valves open
-(tests/test_diagnose_bench.py: 12, 16, 18, 19) this runs the diagnosis as
+(tests/test_diagnose_bench.py: 12, 16, 18, 19; 16 and 18 are named right
+since the pair-search fixes, 12 and 19 remain misses) this runs the diagnosis as
 the test does, then an *oracle* fit of the true candidate started at the
 truth (true effect values, true rig factors) on the same problem (same
 windows, channels, held nuisances), with a larger evaluation budget.  It

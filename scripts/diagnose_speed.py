@@ -13,9 +13,11 @@ time follows the load: the CPU time / cores is the figure for an idle
 machine.
 
 Baseline measured in the same run (``--baseline-repeat`` times, default 1):
-the same diagnosis with the model's own (explicit) integrator everywhere,
+the same diagnosis (the same pair search) without the speed measures of
+issue 13's second round: the model's own (explicit) integrator everywhere,
 ``JAC_CHEAP = COARSE_CHEAP = False`` (no cheaper implicit scheme for the
-Jacobian columns, the start scans and the shorter horizons), and the CPU
+start scans and the shorter horizons), and no early rejection of pairs
+(``REJECT_FLOOR = 0``); and the CPU
 time of one plain replay of the 12 s dataset (the unit every fit is made
 of); the script prints the ratios.
 
@@ -51,7 +53,9 @@ from hydrobiped.ident import fit as diagnose_fit
 from hydrobiped.ident.dataset import read_dataset
 from hydrobiped.ident.diagnose import diagnose
 from hydrobiped.params import load_model
+from hydrobiped.ident import search as diagnose_search
 diagnose_fit.JAC_CHEAP = diagnose_fit.COARSE_CHEAP = False
+diagnose_search.REJECT_FLOOR = 0.0
 d = diagnose(read_dataset(sys.argv[1]), load_model())
 print(json.dumps({"cause": d.cause, "gain": d.gain, "workers": d.workers,
                   "parameters": d.best.params}))

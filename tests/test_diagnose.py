@@ -163,8 +163,9 @@ def test_json_cli_and_write_model(tmp_path, capsys):
     assert res["cause"] == "motor_lag" and res["causes"] == ["motor_lag"]
     assert abs(res["parameters"]["tau_m"] / 0.03 - 1) < TOL
     assert res["uncertainty"]["tau_m"] > 0
-    assert {r["effect"] for r in res["ranking"]} == {"none", "motor_lag", "pump_leakage",
-                                                     "motor_lag+pump_leakage"}
+    # the pair is tried: fitted, or rejected early (its added effect switched off)
+    assert ({r["effect"] for r in res["ranking"]} | set(res["rejected_pairs"])
+            == {"none", "motor_lag", "pump_leakage", "motor_lag+pump_leakage"})
     assert res["nuisance"]["bulk_modulus"]["sigma"] > 0
     m = load_model(mf)
     assert abs(m.effects.motor_lag / res["parameters"]["tau_m"] - 1) < 1e-9

@@ -43,7 +43,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -180,6 +180,7 @@ class Diagnosis:
     held: list[str]                       # rig constants held at the nominal value
     noise_model: dict
     workers: int = 1
+    rejected: list[str] = field(default_factory=list)   # pairs dropped after the first horizon
 
     @property
     def causes(self) -> list[str]:
@@ -216,6 +217,7 @@ class Diagnosis:
                             "parameters": c.params, "uncertainty": c.uncertainty,
                             "criterion": c.criterion} for c in self.equivalent],
             "nuisance": self.nuisance_json(),
+            "rejected_pairs": list(self.rejected),
             "noise_model": self.noise_model,
             "scenario": self.scenario, "channels": self.channels, "noise": self.noise,
             "split_time_s": self.split_time, "test_time_s": self.test_time,
@@ -339,8 +341,8 @@ def _search(prob, pool, max_nfev, horizons, dt, say, names, pairs, scenario):
     noise_p = _noise_from_best(prob, [c0] + singles, dt)
     for c in [c0] + singles:
         c.criterion = criterion(c, noise_p)        # preliminary: picks the pairs
-    doubles = fit_pairs(prob, singles, max_nfev, horizons, pool, scenario) \
-        if pairs and len(singles) > 1 else []
+    doubles, rejected = fit_pairs(prob, singles, max_nfev, horizons, pool, scenario) \
+        if pairs and len(singles) > 1 else ([], [])
     noise_m = _noise_from_best(prob, [c0] + singles + doubles, dt)
     for c in [c0] + singles + doubles:
         judge(c, noise_m, prob, noise_m.inflation())
@@ -348,14 +350,15 @@ def _search(prob, pool, max_nfev, horizons, dt, say, names, pairs, scenario):
         # the equivalent-leak swap of a winning pair, fitted so that it can
         # be named or listed as equivalent (judged with the same noise model)
         best = select(c0, singles, doubles)[0]
-        swaps = fit_swaps(prob, best, {c.effects for c in doubles}, max_nfev, horizons, pool,
-                          scenario)
+        swaps, rej = fit_swaps(prob, best, {c.effects for c in doubles}, max_nfev, horizons,
+                               pool, scenario)
+        rejected = rejected + rej
         for c in swaps:
             judge(c, noise_m, prob, noise_m.inflation())
         doubles = doubles + swaps
     for c in singles + doubles:
         _say_candidate(say, c)
-    return c0, held, singles, doubles, noise_m
+    return c0, held, singles, doubles, noise_m, rejected
 
 
 def diagnose(ds: Dataset, model: Model, *, decimate: int | None = None,
@@ -380,7 +383,7 @@ def diagnose(ds: Dataset, model: Model, *, decimate: int | None = None,
     say("fitting none (calibration nuisances only)")
     pool = Workers(prob, workers)
     try:
-        c0, held, singles, doubles, noise_m = _search(prob, pool, max_nfev, horizons, dt, say,
+        c0, held, singles, doubles, noise_m, rejected = _search(prob, pool, max_nfev, horizons, dt, say,
                                                      _candidate_names(chans, scenario, effects),
                                                      pairs, scenario)
     finally:
@@ -398,7 +401,7 @@ def diagnose(ds: Dataset, model: Model, *, decimate: int | None = None,
     return Diagnosis(cause_name(best.effects), scenario, chans, noise, best, ranking,
                      equivalent, nominal_rmse, extended_rmse, gain, gain_ch, effect_gain,
                      table, conc, float(ds.t[n_train]), float(ds.t[n_val]), secs, ext,
-                     held, noise_m.as_json(chans), workers)
+                     held, noise_m.as_json(chans), workers, rejected)
 
 
 from hydrobiped.ident.report import format_report  # noqa: E402  (re-export)

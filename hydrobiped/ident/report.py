@@ -34,6 +34,9 @@ def _ranking_lines(d) -> list[str]:
         ps = ", ".join(f"{k} = {v:.4g} ± {c.uncertainty.get(k, float('nan')):.2g}"
                        for k, v in c.params.items())
         L.append(f"   {c.effect:<36}{c.heldout_rmse:>8.4g}{c.criterion:>12.1f}  {ps}")
+    if d.rejected:
+        L.append("   not fitted further (the added effect switched off on the first horizon): "
+                 + ", ".join(d.rejected))
     L.append(f"   => cause: {d.cause}")
     for name in d.causes:
         for p in get_effect(name).params:

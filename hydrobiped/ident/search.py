@@ -20,7 +20,7 @@ import numpy as np
 
 import hydrobiped.ident.fit as fitmod
 from hydrobiped.ident.calibration import get_nuisance
-from hydrobiped.ident.fit import (Candidate, FitProblem, fill, final_lsq, fit, resid_task, score,
+from hydrobiped.ident.fit import (Candidate, cause_name, FitProblem, fill, final_lsq, fit, resid_task, score,
                            timed)
 from hydrobiped.ident.effects import EQUIVALENT, get_effect
 
@@ -29,6 +29,7 @@ __all__ = ["fit_none", "fit_singles", "fit_pairs", "fit_swaps", "available_cores
 NONE_REFRESH = 0       # `none`, the reference: forward differences at every last-horizon step
 SCAN_POINTS = 5
 REJECT_FLOOR = 10.0    # a pair whose added effect falls below 10x its hard bound is dropped
+                       # (0: never)
 _PROB: FitProblem | None = None
 
 
@@ -197,7 +198,7 @@ def _pair_task(args) -> Candidate:
                           [combined] if combined is not None else [])
     res = fit(prob, pair, starts, max_nfev, horizons, reject=_switched_off(prob, pair, added))
     if res is None:
-        return None
+        return cause_name(pair)                # rejected early
     if 2.0 * res.cost > base.train_rss:
         # nested models: the added effect switched off reproduces the base single
         vals = dict(base.params)
@@ -217,6 +218,8 @@ def _switched_off(prob: FitProblem, pair, added: str):
     bound (at least 30x below its plausible range, under the lowest scan
     point): the fit has switched the added effect off on that window, the
     pair has become its base single, which it must beat by ``DELTA_BIC``."""
+    if REJECT_FLOOR <= 0:
+        return None
     p = get_effect(added).primary
     i = len(prob.active) + [q for _, q in prob.layout(pair)].index(p)
     floor = math.log(REJECT_FLOOR * p.lo / p.scale) if p.log else REJECT_FLOOR * p.lo / p.scale
@@ -252,7 +255,7 @@ def _combined(prob: FitProblem, pair, a: Candidate, b: Candidate) -> np.ndarray:
 
 
 def fit_pairs(prob, singles: list[Candidate], max_nfev, horizons, pool,
-              scenario: str) -> list[Candidate]:
+              scenario: str) -> tuple[list[Candidate], list[str]]:
     """Every pair of the best single (the base: its fit, the other effect
     scanned) with another single."""
     by = {c.effects[0]: c for c in singles}
@@ -262,7 +265,13 @@ def fit_pairs(prob, singles: list[Candidate], max_nfev, horizons, pool,
         added = p[1] if p[0] == best else p[0]
         tasks.append((p, by[best], added, _combined(prob, p, by[p[0]], by[p[1]]),
                       max_nfev, horizons))
-    return [c for c in pool.map(_pair_task, tasks) if c is not None]
+    return _split(pool.map(_pair_task, tasks))
+
+
+def _split(results) -> tuple[list[Candidate], list[str]]:
+    """Fitted pairs, and the names of those rejected early."""
+    return ([c for c in results if isinstance(c, Candidate)],
+            [c for c in results if isinstance(c, str)])
 
 
 def swap_tasks(winner: Candidate, fitted, scenario: str, max_nfev, horizons) -> list:
@@ -289,6 +298,6 @@ def swap_tasks(winner: Candidate, fitted, scenario: str, max_nfev, horizons) -> 
 
 
 def fit_swaps(prob, winner: Candidate, fitted, max_nfev, horizons, pool,
-              scenario: str) -> list[Candidate]:
-    return [c for c in pool.map(_pair_task, swap_tasks(winner, fitted, scenario, max_nfev,
-                                                       horizons)) if c is not None]
+              scenario: str) -> tuple[list[Candidate], list[str]]:
+    return _split(pool.map(_pair_task, swap_tasks(winner, fitted, scenario, max_nfev,
+                                                  horizons)))
