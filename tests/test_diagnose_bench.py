@@ -69,12 +69,12 @@ IDS = [f"{i:02d}-{sc}-{'+'.join(e) or 'none'}" for i, (sc, e) in enumerate(CASES
 # equivalence margin, so the true pair is not listed as equivalent.
 MISSES = {
     "12-bench-open-loop-entrained_air": "named entrained_air, x0 -1.4 %, but the test-part "
-    "gain is 37.5 % against the nominal model and -35.4 % against calibrated none (K fitted "
+    "gain is 37.2 % against the nominal model and -36.0 % against calibrated none (K fitted "
     "x0.926, true x0.937; the search's training optimum is the oracle's: the long open-loop "
     "forecast drifts)",
     "19-bench-open-loop-entrained_air+internal_leakage": "named entrained_air+pump_leakage "
-    "(the other leak, validation BIC 300.5, train RSS 45210.3); the true pair is fitted "
-    "(train RSS 45219.2) but its validation BIC 385.6 is 85 above the winner's, beyond the "
+    "(the other leak, validation BIC 296.3, train RSS 45210.3); the true pair is fitted "
+    "(train RSS 45219.2) but its validation BIC 380.0 is 84 above the winner's, beyond the "
     "equivalence margin of 10, so it is not listed as equivalent",
 }
 PARAMS = [pytest.param(sc, e, id=i, marks=[pytest.mark.xfail(strict=True, reason=MISSES[i])]
