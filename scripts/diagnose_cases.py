@@ -10,6 +10,7 @@ simulations and the CPU time (this process and its workers), then the count
 named right by the test's rule.  ``--json FILE`` keeps the rows.
 
     .venv/bin/python scripts/diagnose_cases.py [--cases 0-19] [--json rows.json]
+        [--integrator explicit|implicit]
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from test_diagnose_bench import (CASES, IDS, TOL, accepted_causes, bench_case,  # noqa: E402
                                  found_parameters)
 
+from hydrobiped.hydraulics.circuit import with_integrator  # noqa: E402
 from hydrobiped.ident.diagnose import diagnose  # noqa: E402
 from hydrobiped.ident.effects import get_effect  # noqa: E402
 
@@ -44,9 +46,10 @@ def _parse(spec: str) -> list[int]:
     return out
 
 
-def run_case(i: int) -> dict:
+def run_case(i: int, integrator: str = "explicit") -> dict:
     (sc, effects), cid = CASES[i], IDS[i]
     ds, truth, rig, _, m = bench_case(cid, sc, effects)
+    m = with_integrator(m, integrator)      # the fit's forward model; the data are unchanged
     c0, w0 = _cpu(), time.perf_counter()
     d = diagnose(ds, m)
     cpu, wall = _cpu() - c0, time.perf_counter() - w0
@@ -71,10 +74,12 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", default="0-19")
     ap.add_argument("--json", default=None)
+    ap.add_argument("--integrator", choices=["explicit", "implicit"], default="explicit",
+                    help="the fit's forward model (the data: always the finer explicit one)")
     args = ap.parse_args()
     rows = []
     for i in _parse(args.cases):
-        r = run_case(i)
+        r = run_case(i, args.integrator)
         rows.append(r)
         err = ", ".join(f"{k} {100 * v:+.1f}%" for k, v in r["errors"].items()) or "-"
         print(f"{r['case']}: named {r['named']} (equivalent {r['equivalent'] or '-'}); {err}; "

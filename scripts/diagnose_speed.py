@@ -22,6 +22,7 @@ time of one plain replay of the 12 s dataset (the unit every fit is made
 of); the script prints the ratios.
 
     .venv/bin/python scripts/diagnose_speed.py [--repeat 3] [--scenario bench-open-loop]
+        [--integrator implicit]
 """
 
 from __future__ import annotations
@@ -98,6 +99,8 @@ def main() -> int:
     ap.add_argument("--scenario", choices=[*CASES, "all"], default="all")
     ap.add_argument("--baseline-repeat", type=int, default=1)
     ap.add_argument("--limit", type=float, default=30.0, help="s (default 30)")
+    ap.add_argument("--integrator", choices=["explicit", "implicit"], default="explicit",
+                    help="diagnose --integrator for the timed runs (the baseline: explicit)")
     args = ap.parse_args()
     exe = [sys.executable, "-m", "hydrobiped.cli"]
     ok = True
@@ -111,7 +114,8 @@ def main() -> int:
             unit = float(subprocess.run([sys.executable, "-c", REPLAY, str(data)], check=True,
                                         capture_output=True, text=True).stdout)
             print(f"{sc}: one replay of the 12 s dataset {unit:.3f} s CPU", flush=True)
-            runs = [timed_run([*exe, "diagnose", str(data), "--json", "--quiet"], f"run {i + 1}")
+            runs = [timed_run([*exe, "diagnose", str(data), "--json", "--quiet", "--integrator",
+                               args.integrator], f"run {i + 1}")
                     for i in range(args.repeat)]
             base = [timed_run([sys.executable, "-c", BASELINE, str(data)], "baseline")
                     for _ in range(args.baseline_repeat)]
