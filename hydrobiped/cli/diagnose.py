@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from hydrobiped.cli.args import add_integrator_argument, apply_integrator
 from hydrobiped.ident.dataset import read_dataset
 from hydrobiped.ident.diagnose import DELTA_BIC, diagnose, format_report
 from hydrobiped.ident.report import format_batch
@@ -44,6 +45,7 @@ def add_arguments(p):
     p.add_argument("--workers", type=int, default=None,
                    help="parallel fitting processes (default: the available cores)")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    add_integrator_argument(p)
 
 
 def _recorder():
@@ -124,9 +126,10 @@ def run(args) -> int:
     effects = _effects_option(args.effects)
     say = None if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
     if Path(args.data).is_dir():
-        return _run_folder(args, Path(args.data), load_model(args.model), effects, say)
+        return _run_folder(args, Path(args.data), apply_integrator(load_model(args.model), args),
+                           effects, say)
     record = _recorder() if args.record else None   # fail before the long fit
-    model = load_model(args.model)
+    model = apply_integrator(load_model(args.model), args)
     ds = read_dataset(args.data, model)
     d = diagnose(ds, model, effects=effects, progress=say, pairs=not args.no_pairs,
                  workers=args.workers)
