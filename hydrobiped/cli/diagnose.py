@@ -20,7 +20,7 @@ def add_arguments(p):
     p.description = (
         "Replay the model on a measured dataset (docs/model.md, Data format), show where it is wrong, "
         "fit 'none', every catalogue effect the data can observe and the best single "
-        "paired with each of the next two, each together with the rig's calibration "
+        "paired with every other, each together with the rig's calibration "
         "nuisances (bulk modulus, valve "
         "CdA, PFCV fs0, poppet mass, load mass, pressure offsets) on the first 60 % of "
         "the record; choose on the next 20 % (BIC of the whitened residual: an effect "
