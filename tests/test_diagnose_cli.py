@@ -151,3 +151,21 @@ def test_result_does_not_depend_on_the_number_of_workers():
     assert [c.effect for c in a.ranking] == [c.effect for c in b.ranking]
     assert [c.criterion for c in a.ranking] == [c.criterion for c in b.ranking]
     assert a.best.params == b.best.params and a.best.scales == b.best.scales
+
+
+def test_implicit_forward_model_names_the_same_cause(tmp_path, capsys):
+    """``--integrator implicit``: the fit's forward model is the implicit
+    scheme while the data come from the explicit one at a 2x finer
+    sub-step (with rig constants off and offsets); the cause and its
+    parameter are the explicit fit's."""
+    data = _make(tmp_path, "lag", ["--effect", "motor_lag=0.03"], duration="3")
+    capsys.readouterr()
+    out = {}
+    for integ in ("explicit", "implicit"):
+        assert main(["diagnose", str(data), "--json", "--quiet", "--effects",
+                     "motor_lag,pump_leakage", "--integrator", integ]) == 0
+        out[integ] = json.loads(capsys.readouterr().out)
+    assert out["implicit"]["cause"] == out["explicit"]["cause"] == "motor_lag"
+    tau = {k: v["parameters"]["tau_m"] for k, v in out.items()}
+    assert abs(tau["implicit"] / 0.03 - 1.0) < 0.02, tau      # measured -0.18 %
+    assert abs(tau["implicit"] / tau["explicit"] - 1.0) < 0.002, tau   # measured 2.5e-5

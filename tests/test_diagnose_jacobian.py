@@ -84,9 +84,7 @@ def test_cheap_jacobian_against_the_explicit_one(prob, prob_open, which, monkeyp
     exact = fd_jacobian(p, eff, x, f0, hi, run)
     assert not np.array_equal(cheap, exact)           # really another scheme
     col = np.linalg.norm(cheap - exact, axis=0) / np.linalg.norm(exact, axis=0)
-    print(which, "column deviation", np.round(col, 4))
     assert np.all(col < 0.05), col
     step = lambda J: np.linalg.lstsq(J, -f0, rcond=None)[0]     # noqa: E731
     s_c, s_e = step(cheap), step(exact)
-    print(which, "step deviation", np.linalg.norm(s_c - s_e) / np.linalg.norm(s_e))
     assert np.linalg.norm(s_c - s_e) <= 0.005 * np.linalg.norm(s_e), (s_c, s_e)

@@ -383,9 +383,9 @@ def diagnose(ds: Dataset, model: Model, *, decimate: int | None = None,
     say("fitting none (calibration nuisances only)")
     pool = Workers(prob, workers)
     try:
-        c0, held, singles, doubles, noise_m, rejected = _search(prob, pool, max_nfev, horizons, dt, say,
-                                                     _candidate_names(chans, scenario, effects),
-                                                     pairs, scenario)
+        c0, held, singles, doubles, noise_m, rejected = _search(
+            prob, pool, max_nfev, horizons, dt, say,
+            _candidate_names(chans, scenario, effects), pairs, scenario)
     finally:
         pool.close()
     best, equivalent, ref = select(c0, singles, doubles)

@@ -20,8 +20,8 @@ import numpy as np
 
 import hydrobiped.ident.fit as fitmod
 from hydrobiped.ident.calibration import get_nuisance
-from hydrobiped.ident.fit import (Candidate, cause_name, FitProblem, fill, final_lsq, fit, resid_task, score,
-                           timed)
+from hydrobiped.ident.fit import (Candidate, FitProblem, cause_name, fill, final_lsq, fit,
+                                  resid_task, score, timed)
 from hydrobiped.ident.effects import EQUIVALENT, get_effect
 
 __all__ = ["fit_none", "fit_singles", "fit_pairs", "fit_swaps", "available_cores", "Workers"]
