@@ -54,3 +54,41 @@ def test_swap_of_a_winning_pair_with_a_leak():
     assert swap_tasks(other, {other.effects}, OL, 12, (10, 20)) == []
     single = Candidate(("pump_leakage",), params={"C_pl": 1e-12})
     assert swap_tasks(single, set(), OL, 12, (10, 20)) == []
+
+
+def test_swap_fit_reaches_the_pair_search_optimum():
+    """End to end: with valves open and a piston leak + motor lag in the
+    data (the fitter's own simulator, K off by 3 %), the swap of the winning
+    pair fitted from the winner alone reaches the same training optimum as
+    the pair search's own fit of that pair (an independent start)."""
+    from pathlib import Path
+
+    from hydrobiped.ident.calibration import NUISANCES
+    from hydrobiped.ident.dataset import Dataset
+    from hydrobiped.ident.diagnose import HORIZONS, _setup, diagnose
+    from hydrobiped.ident.fit import FitProblem
+    from hydrobiped.ident.noise_model import white_noise_model
+    from hydrobiped.ident.search import Workers, fit_swaps
+    from hydrobiped.ident.synth import make_dataset
+    from hydrobiped.params import load_model
+
+    m = load_model()
+    cols, side, _ = make_dataset(m, OL, {"internal_leakage": {"C_il": 3e-12},
+                                         "motor_lag": {"tau_m": 0.012}}, 0.02, seed=7,
+                                 duration=3.0, bulk_scale=1.03)
+    ds = Dataset(Path("swap.csv"), cols, side)
+    d = diagnose(ds, m, effects=["internal_leakage", "pump_leakage", "motor_lag"], workers=1)
+    assert len(d.best.effects) == 2
+    fitted = {c.effect: c for c in d.ranking}
+    swap = [n for n in ("internal_leakage+motor_lag", "motor_lag+pump_leakage")
+            if n != d.cause][0]
+    chans, noise, sc, _, dec, n_train, n_val = _setup(ds, m, None)
+    active = [nu for nu in NUISANCES if sc in nu.scenarios and nu.name not in d.held]
+    prob = FitProblem(ds, m, chans, [noise[c] for c in chans], n_train, n_val, dec, active,
+                      white_noise_model(len(chans)))
+    horizons = sorted({max(20 * dec, int(round(n_train * f))) for f in HORIZONS})
+    pool = Workers(prob, 1)
+    got, rejected = fit_swaps(prob, d.best, {d.best.effects}, 12, horizons, pool, OL)
+    assert rejected == [] and [c.effect for c in got] == [swap]
+    rss, ref = got[0].train_rss, fitted[swap].train_rss
+    assert abs(rss - ref) < 0.5, (rss, ref)     # noise units; measured 6e-6
