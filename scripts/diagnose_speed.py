@@ -3,8 +3,8 @@
 
 Writes bench-like datasets with ``hydrobiped make-data`` (rig constants off
 the nominal, pressure offsets, coloured noise, a finer sub-step;
-bench-open-loop, the costlier scenario: five single effects, two pairs, five
-rig constants; and valves-closed: three singles, two pairs), then runs
+bench-open-loop, the costlier scenario: five single effects, three or four
+pairs, five rig constants; and valves-closed: three singles, two pairs), then runs
 ``hydrobiped diagnose --json --quiet`` ``--repeat`` times on each and prints
 the wall time, the CPU time of the diagnose process and its workers, the
 machine's load average, and the medians.  Target (issue 13): at most 30 s on
@@ -13,12 +13,16 @@ time follows the load: the CPU time / cores is the figure for an idle
 machine.
 
 Baseline measured in the same run (``--baseline-repeat`` times, default 1):
-the same diagnosis with the previous last-horizon setting (forward-difference
-Jacobians at every step for every candidate, ``FINAL_REFRESH = 0``), and the
-CPU time of one plain replay of the 12 s dataset (the unit every fit is made
+the same diagnosis (the same pair search) without the speed measures of
+issue 13's second round: the model's own (explicit) integrator everywhere,
+``JAC_CHEAP = COARSE_CHEAP = False`` (no cheaper implicit scheme for the
+start scans and the shorter horizons), and no early rejection of pairs
+(``REJECT_FLOOR = 0``); and the CPU
+time of one plain replay of the 12 s dataset (the unit every fit is made
 of); the script prints the ratios.
 
     .venv/bin/python scripts/diagnose_speed.py [--repeat 3] [--scenario bench-open-loop]
+        [--integrator implicit]
 """
 
 from __future__ import annotations
@@ -50,9 +54,12 @@ from hydrobiped.ident import fit as diagnose_fit
 from hydrobiped.ident.dataset import read_dataset
 from hydrobiped.ident.diagnose import diagnose
 from hydrobiped.params import load_model
-diagnose_fit.FINAL_REFRESH = 0
+from hydrobiped.ident import search as diagnose_search
+diagnose_fit.JAC_CHEAP = diagnose_fit.COARSE_CHEAP = False
+diagnose_search.REJECT_FLOOR = 0.0
 d = diagnose(read_dataset(sys.argv[1]), load_model())
-print(json.dumps({"cause": d.cause, "gain": d.gain, "workers": d.workers}))
+print(json.dumps({"cause": d.cause, "gain": d.gain, "workers": d.workers,
+                  "parameters": d.best.params}))
 """
 REPLAY = """
 import sys, time
@@ -81,7 +88,8 @@ def timed_run(cmd: list[str], label: str) -> tuple[float, float, dict]:
     res = json.loads(out.strip().splitlines()[-1] if label == "baseline" else out)
     print(f"  {label}: {wall:.1f} s wall, {cpu:.1f} s CPU ({res['workers']} workers), "
           f"load average {os.getloadavg()[0]:.1f}, cause {res['cause']}, "
-          f"gain {100 * res['gain']:.1f} %", flush=True)
+          f"gain {100 * res['gain']:.1f} %, "
+          + ", ".join(f"{k} {v:.4g}" for k, v in res["parameters"].items()), flush=True)
     return wall, cpu, res
 
 
@@ -91,6 +99,8 @@ def main() -> int:
     ap.add_argument("--scenario", choices=[*CASES, "all"], default="all")
     ap.add_argument("--baseline-repeat", type=int, default=1)
     ap.add_argument("--limit", type=float, default=30.0, help="s (default 30)")
+    ap.add_argument("--integrator", choices=["explicit", "implicit"], default="explicit",
+                    help="diagnose --integrator for the timed runs (the baseline: explicit)")
     args = ap.parse_args()
     exe = [sys.executable, "-m", "hydrobiped.cli"]
     ok = True
@@ -104,7 +114,8 @@ def main() -> int:
             unit = float(subprocess.run([sys.executable, "-c", REPLAY, str(data)], check=True,
                                         capture_output=True, text=True).stdout)
             print(f"{sc}: one replay of the 12 s dataset {unit:.3f} s CPU", flush=True)
-            runs = [timed_run([*exe, "diagnose", str(data), "--json", "--quiet"], f"run {i + 1}")
+            runs = [timed_run([*exe, "diagnose", str(data), "--json", "--quiet", "--integrator",
+                               args.integrator], f"run {i + 1}")
                     for i in range(args.repeat)]
             base = [timed_run([sys.executable, "-c", BASELINE, str(data)], "baseline")
                     for _ in range(args.baseline_repeat)]
