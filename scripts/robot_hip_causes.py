@@ -34,8 +34,7 @@ def errors(r, steps, g):
 def drive_acceleration_limit(model, cparams, dxdth: float) -> float:
     """Joint acceleration (rad/s^2) of the cap-side flow ramp at the drive's slew."""
     q_dot = cparams.drive.max_slew * model.pump.displacement / 60.0     # m^3/s^2
-    area = np.pi / 4 * model.cylinder.bore ** 2
-    return q_dot / area / abs(dxdth)
+    return q_dot / model.cylinder.cap_area / abs(dxdth)
 
 
 def main():
