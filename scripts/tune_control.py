@@ -15,7 +15,7 @@ parameter sets that
 with the lag and the actuation figures of models/controller.toml, and whether
 the set meets the rule.  ``search`` runs a compass search in log space (steps
 x1.15 kp, x1.3 kf, x1.6 ki, x1.3 meter-out drop, x1.25 V0/K, x1.5 switching
-pressure, then halved) from the given start (file units, keys as in
+pressure, x1.5 force high-pass time constant in s, then halved) from the given start (file units, keys as in
 ControllerParams.replace without unit suffix) and prints every candidate as a
 JSON line; the candidates are evaluated on top of that controller's shipped
 gains.
@@ -34,10 +34,10 @@ MIN_ZETA, LAG, LAG_GROWTH = 0.35, 0.01, 1.25
 # file unit -> SI
 SCALE = {"feedback.kp": 1.0, "feedback.ki": 1.0, "feedback.force_gain": 1e-6,
          "valves.meter_out_dp": 1e6, "pressure_mode.v0_over_k": 1e-15,
-         "pressure_mode.switch_dp": 1e6}
+         "pressure_mode.switch_dp": 1e6, "feedback.force_highpass": 1.0}
 STEPS = {"feedback.kp": 1.15, "feedback.force_gain": 1.3, "feedback.ki": 1.6,
          "valves.meter_out_dp": 1.3, "pressure_mode.v0_over_k": 1.25,
-         "pressure_mode.switch_dp": 1.5}
+         "pressure_mode.switch_dp": 1.5, "feedback.force_highpass": 1.5}
 
 
 def evaluate(ctrl: str, values: dict | None = None) -> dict:
