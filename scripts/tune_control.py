@@ -34,10 +34,12 @@ MIN_ZETA, LAG, LAG_GROWTH = 0.35, 0.01, 1.25
 # file unit -> SI
 SCALE = {"feedback.kp": 1.0, "feedback.ki": 1.0, "feedback.force_gain": 1e-6,
          "valves.meter_out_dp": 1e6, "pressure_mode.v0_over_k": 1e-15,
-         "pressure_mode.switch_dp": 1e6, "feedback.force_highpass": 1.0}
+         "pressure_mode.switch_dp": 1e6, "feedback.force_highpass": 1.0,
+         "improved.seat_reaction": 1.0, "improved.leak_gain": 1.0}
 STEPS = {"feedback.kp": 1.15, "feedback.force_gain": 1.3, "feedback.ki": 1.6,
          "valves.meter_out_dp": 1.3, "pressure_mode.v0_over_k": 1.25,
-         "pressure_mode.switch_dp": 1.5, "feedback.force_highpass": 1.5}
+         "pressure_mode.switch_dp": 1.5, "feedback.force_highpass": 1.5,
+         "improved.seat_reaction": 1.5, "improved.leak_gain": 1.3}
 
 
 def evaluate(ctrl: str, values: dict | None = None) -> dict:

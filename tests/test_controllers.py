@@ -105,7 +105,8 @@ def test_predictor_matches_plant_poppet_with_exact_pressures():
 def test_controller_params_file_errors(tmp_path):
     p = load_controller_params()
     assert p.pressure_mode.v0_over_k == pytest.approx(104.1e-15, rel=1e-9)
-    assert p.for_controller("improved").pressure_mode.switch_dp == pytest.approx(0.0333e6)
+    assert p.for_controller("improved").pressure_mode.switch_dp == pytest.approx(0.05e6)
+    assert p.for_controller("improved").improved.seat_reaction == pytest.approx(0.0055)
     bad = tmp_path / "c.toml"
     bad.write_text("[feedback]\nkp = 3\n")
     with pytest.raises(ModelFileError, match="kp"):
@@ -196,3 +197,27 @@ def test_rest_hold_gives_a_feedback_reversal_its_pressure_mode(name):
     assert set(modes[0.0]) == {0}
     first = modes[0.05].index(1)        # enters pressure mode once the hold has passed
     assert 49 <= first <= 51
+
+
+def test_seat_allowance_less_the_drive_reaction_time():
+    """Improved's seat anticipation, closed form: the pump flow beyond Q_in
+    is at most slew x (time to the predicted seat - seat_reaction) x
+    displacement, and none once the seat is nearer than the reaction time.
+    Extending (B discharges): lift of B = stroke - y, closing speed = y'."""
+    from hydrobiped.control import controllers as cc
+    m = load_model()
+    p = load_controller_params()
+    for t_react in (0.0, 0.01, 0.04):
+        q = p.replace(**{"improved.seat_reaction": t_react, "improved.seat_anticipation": 1.0})
+        CP, _, _ = cc.controller_arrays(cc.KIND_IMPROVED, m, q.for_controller("improved"))
+        CS = np.zeros(cc.NCS)
+        lx = CP[cc.C_LX]
+        y, yd = 0.25 * lx, 0.5 * lx / 0.1          # 0.75 of the stroke left, at 5 strokes/s
+        CS[cc.S_YD] = yd
+        t_seat = (lx - y) / yd                      # 0.15 s
+        got = cc._seat_allowance(CP, CS, 1.0, y)
+        want = max(0.0, t_seat - t_react) * CP[cc.C_SLEW] * CP[cc.C_DISP_RPM]
+        assert got == pytest.approx(want, rel=1e-12)
+        assert got > 0.0
+        CS[cc.S_YD] = 0.5 * lx / 0.005              # seat 7.5 ms away
+        assert (cc._seat_allowance(CP, CS, 1.0, y) == 0.0) == (t_react >= 0.0075)

@@ -6,9 +6,9 @@ Reference figures measured on this implementation (``hydrobiped bench all
 controller with its own gains chosen by one rule, docs/control.md section 5):
 
     case       baseline  proposed  improved   ideal-PFCV baseline   paper
-    sine-0.25    5.24      1.78      1.80          2.97             2.8 / 0.8
-    sine-0.5     5.38      1.31      0.69          1.89             2.4 / 0.9
-    walking      7.54      2.48      2.58          4.60             4.1 / 1.6
+    sine-0.25    5.24      1.78      1.48          2.97             2.8 / 0.8
+    sine-0.5     5.38      1.31      0.53          1.89             2.4 / 0.9
+    walking      7.54      2.48      2.19          4.60             4.1 / 1.6
 
 Targets that this model misses are strict xfail tests with the measured
 number in the reason (never loosened).
@@ -23,9 +23,9 @@ from hydrobiped.control.actuation import turning_points
 from hydrobiped.params import load_model
 
 MEASURED = {  # (baseline, proposed, improved) max error, deg
-    "sine-0.25": (5.24, 1.78, 1.80),
-    "sine-0.5": (5.38, 1.31, 0.69),
-    "walking": (7.54, 2.48, 2.58),
+    "sine-0.25": (5.24, 1.78, 1.48),
+    "sine-0.5": (5.38, 1.31, 0.53),
+    "walking": (7.54, 2.48, 2.19),
 }
 TOL = 1.05  # regression margin over the measured figure
 SLEW = 50000.0
@@ -59,25 +59,19 @@ def test_proposed_cuts_baseline_by_50_percent(table, case):
     assert e["proposed_max_err_deg"] <= 0.5 * e["baseline_max_err_deg"]
 
 
-def test_improved_beats_proposed_on_sine_05(table):
-    """Measured 0.69 against 1.31 deg."""
-    e = table["sine-0.5"]
-    assert e["improved_max_err_deg"] < e["proposed_max_err_deg"]
-
-
-@pytest.mark.xfail(strict=True, reason="target missed: under the tuning rule (which includes "
-                   "<= 25 % growth with a 10 ms motor lag) the improved controller is no better "
-                   "than the proposed one on sine-0.25 (1.80 vs 1.78 deg) and walking (2.58 vs "
-                   "2.48 deg)")
-@pytest.mark.parametrize("case", ["sine-0.25", "walking"])
+@pytest.mark.parametrize("case", list(MEASURED))
 def test_improved_beats_proposed(table, case):
+    """Measured 1.48 / 0.53 / 2.19 against 1.78 / 1.31 / 2.48 deg (with the
+    seat reaction time, docs/control.md section 5; before it, 1.80 and 2.58
+    deg on sine-0.25 and walking, no better than proposed)."""
     e = table[case]
-    assert e["improved_max_err_deg"] < e["proposed_max_err_deg"]
+    assert e["improved_max_err_deg"] < 0.95 * e["proposed_max_err_deg"]
 
 
-@pytest.mark.xfail(strict=True, reason="target missed: the improved controller is 4 % above "
-                   "the proposed one on walking (2.58 vs 2.48 deg), not 30 % below; its nominal "
-                   "optimum (1.72 deg) grows to 1.7 / 10.1 deg on sine-0.25 with a 10 ms lag")
+@pytest.mark.xfail(strict=True, reason="target missed: the improved controller is 12 % below "
+                   "the proposed one on walking (2.19 vs 2.48 deg), not 30 %; its nominal "
+                   "optimum under the actuation rules alone reaches 1.72 deg but fails the "
+                   "motor-lag rule")
 def test_target_improved_30_percent_on_walking(table):
     e = table["walking"]
     assert e["improved_max_err_deg"] <= 0.7 * e["proposed_max_err_deg"]
@@ -170,7 +164,7 @@ def test_outer_loop_damping_ratio(name):
     """Every controller's step responses (2 deg steps towards the seated port,
     at +10 and -10 deg) overshoot no more than a second-order loop with a
     damping ratio of 0.35, nominal and with a 10 ms motor lag (the tuning
-    rule); measured 0.48 / 0.36 (baseline), 0.64 / 0.39 (proposed), 0.37 /
+    rule); measured 0.48 / 0.36 (baseline), 0.64 / 0.39 (proposed), 0.36 /
     0.35 (improved)."""
     assert ex.step_damping(name)["zeta"] >= 0.35
     lag = load_model().replace(**{"effects.motor_lag": 0.01})
@@ -189,7 +183,7 @@ def test_overshoot_damping_formula():
 def test_motor_lag_robustness(table, name):
     """Each controller's max error with the catalog's motor_lag (10 ms) stays
     within 25 % of its nominal figure on every case (part of the tuning rule;
-    measured growth at most 21 % baseline, 19 % proposed, 12 % improved)."""
+    measured growth at most 21 % baseline, 19 % proposed, 23 % improved)."""
     lag = load_model().replace(**{"effects.motor_lag": 0.01})
     for case in MEASURED:
         e = ex.run_case(case, name, model=lag, ctrl_model=load_model()).summary["max_err_deg"]

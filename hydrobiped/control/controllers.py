@@ -190,6 +190,9 @@ class Improved:
     seat_anticipation: float = cq(0.0, "", 0, 1,
                                   doc="1: the pressure-mode flow beyond Q_in is no more than "
                                       "the drive can take back before the predicted seat; 0 = off")
+    seat_reaction: float = cq(0.0, "s", 0, 0.1,
+                              doc="with seat_anticipation: time the drive needs before it "
+                                  "starts taking the surplus back (a lagging motor); 0 = none")
 
 
 CONTROLLER_SECTIONS = {"feedback": Feedback, "valves": ValveLaw,
@@ -336,14 +339,14 @@ CP_NAMES = (
     "lift_off", "predictor_substep", "leak_gain", "leak_at_measured",
     "load_compression_ff", "pm_opening", "switch_dp", "max_slew", "rate_gain",
     "switch_flow", "seat_anticipation", "expected_load_damping", "side_from_demand",
-    "rest_side", "rest_hold",
+    "rest_side", "rest_hold", "seat_reaction",
 )
 (C_KIND, C_AC, C_AR, C_DISP_RPM, C_NLIM, C_RHO, C_CDAV, C_LX, C_KAR2, C_KAC2, C_VC0, C_VR0,
  C_STROKE, C_INERTIA, C_MGL, C_BJ, C_KP, C_KI, C_KF, C_TAU_HP, C_USE_LOAD, C_USE_TFF, C_SKP, C_SKD,
  C_TAU_W, C_CFF, C_U_IN, C_IN_SCALE, C_U_MIN, C_OUT_SCALE, C_VBAND, C_CGAIN,
  C_LIFT_ON, C_LIFT_OFF, C_PRED_H, C_LEAK_GAIN, C_LEAK_MEAS, C_LCFF,
  C_PM_OPEN, C_SWITCH_DP, C_SLEW, C_KD, C_Q_SWITCH, C_SEAT_ANT, C_IMP_LOAD,
- C_SIDE_DEMAND, C_REST_SIDE, C_REST_CMD) = range(len(CP_NAMES))
+ C_SIDE_DEMAND, C_REST_SIDE, C_REST_CMD, C_SEAT_T) = range(len(CP_NAMES))
 NCP = len(CP_NAMES)
 
 # CS: the controller's state
@@ -581,7 +584,9 @@ def _seat_allowance(CP, CS, direction, y):
     closing = -CS[S_YD] if direction < 0.0 else CS[S_YD]   # speed towards the seat
     if closing <= 0.0:
         return math.inf
-    t_seat = lift / closing
+    t_seat = lift / closing - CP[C_SEAT_T]     # less the drive's reaction time
+    if t_seat <= 0.0:
+        return 0.0
     return CP[C_SEAT_ANT] * CP[C_SLEW] * t_seat * CP[C_DISP_RPM]
 
 
@@ -671,6 +676,7 @@ def controller_arrays(kind: int, model: Model, params: ControllerParams):
     CP[C_LEAK_MEAS] = 1.0 if im.leak_at_measured > 0.5 else 0.0
     CP[C_LCFF] = im.load_compression_ff
     CP[C_SEAT_ANT] = im.seat_anticipation
+    CP[C_SEAT_T] = im.seat_reaction
     CP[C_IMP_LOAD] = im.expected_load_damping
     assert not np.isnan(CP).any(), "controller_arrays left a CP slot unset"
     return CP, P, g
