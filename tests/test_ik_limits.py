@@ -195,3 +195,70 @@ def test_shipped_gait_is_inside_the_limits(robot):
     x = res.q[:, s.vqi]
     assert np.all(x >= s.lo) and np.all(x <= s.hi)
     assert np.all(np.abs(np.diff(x, axis=0)) <= s.vmax * plan.params.dt)
+
+
+def _slsqp_accel_limited(h, a_step):
+    """The same problem as ik.accel_limited, solved directly in the samples
+    by SLSQP (an independent formulation): min |x - h|^2 with the first two
+    and last two samples held and |x[k+1] - 2 x[k] + x[k-1]| <= a_step."""
+    from scipy.optimize import minimize
+    n = len(h)
+    D = np.zeros((n - 2, n))
+    for k in range(n - 2):
+        D[k, k:k + 3] = (1.0, -2.0, 1.0)
+    cons = [{"type": "ineq", "fun": lambda x: a_step - D @ x, "jac": lambda x: -D},
+            {"type": "ineq", "fun": lambda x: a_step + D @ x, "jac": lambda x: D},
+            {"type": "eq", "fun": lambda x: x[[0, 1, -2, -1]] - h[[0, 1, -2, -1]],
+             "jac": lambda x: np.eye(n)[[0, 1, -2, -1]]}]
+    r = minimize(lambda x: np.sum((x - h) ** 2), h.copy(), jac=lambda x: 2 * (x - h),
+                 constraints=cons, method="SLSQP", options={"ftol": 1e-14, "maxiter": 500})
+    assert r.success
+    return r.x
+
+
+def test_accel_limited_is_the_bounded_least_squares_optimum():
+    """ik.accel_limited (bounded least squares in the second differences,
+    BVLS) against SLSQP in the samples: the same optimum; the bound holds;
+    a trajectory within the bound comes back unchanged, bit for bit."""
+    rng = np.random.default_rng(3)
+    t = np.linspace(0.0, 1.0, 41)
+    h = 0.1 * np.sin(2 * np.pi * t) + np.where(np.abs(t - 0.5) < 0.03, 0.05, 0.0)
+    h += 1e-3 * rng.normal(size=t.size)
+    a_step = 0.004
+    x = ik.accel_limited(h, a_step, margin=40)
+    assert np.abs(np.diff(x, 2)).max() <= a_step * (1 + 1e-6)
+    ref = _slsqp_accel_limited(h, a_step)
+    assert np.abs(np.diff(ref, 2)).max() <= a_step * (1 + 1e-6)
+    assert np.sum((x - h) ** 2) == pytest.approx(np.sum((ref - h) ** 2), rel=1e-4)
+    assert np.abs(x - ref).max() < 1e-4 * np.abs(h - ref).max() + 1e-9
+    smooth = 0.1 * np.sin(2 * np.pi * t)
+    assert np.array_equal(ik.accel_limited(smooth, a_step, margin=5), smooth)
+
+
+def test_hip_accel_bound_in_the_walks_pass(robot):
+    """GaitParams.hip_accel_max (ik.accel_limited_pass): on the plan's grid
+    both hip pitches keep their second differences within the bound, which
+    binds on this plan (without it the hips reach several times the
+    bound); the feet stay on their targets (< 1 mm, 0.01 rad) while the
+    pelvis attitude and height, the soft tasks, give; the samples the pass
+    did not pin are the unbounded pass's, bit for bit."""
+    a_max = 60.0
+    plan0, res0, _ = ik.solve_gait(robot, gait.GaitParams(steps=3, hip_accel_max=np.inf))
+    plan, res, info = ik.solve_gait(robot, gait.GaitParams(steps=3, hip_accel_max=a_max))
+    s = ik.WholeBodyIK(robot)
+    dt = plan.params.dt
+    cols = [s.vqi[c] for c in ik.HIP_PITCH_COLS]
+    acc0 = np.abs(np.diff(res0.q[:, cols], 2, axis=0)).max() / dt ** 2
+    acc = np.abs(np.diff(res.q[:, cols], 2, axis=0)).max() / dt ** 2
+    assert acc0 > 3 * a_max                      # the bound binds on this plan
+    assert acc <= a_max * (1 + 1e-6)
+    n = info["hip_accel"]["samples_pinned"]
+    assert 0 < n < len(plan.t) // 2
+    E = np.array([s.task_errors(res.q[k], ik.plan_targets(plan, k))[0]
+                  for k in range(len(plan.t))])
+    assert np.abs(E[:, [0, 1, 2, 6, 7, 8]]).max() < 1e-3
+    assert max(np.linalg.norm(E[:, 3:6], axis=1).max(),
+               np.linalg.norm(E[:, 9:12], axis=1).max()) < 1e-2
+    assert np.abs(E[:, 15]).max() > 1e-5         # the pelvis height gave
+    same = np.all(res.q == res0.q, axis=1)
+    assert same.sum() >= len(plan.t) - n

@@ -148,7 +148,8 @@ class WholeBodyIK:
         nj = self.model.njoints
         pos, rot, it, com, _ = self._kin.solve_frame(
             q, pack_targets(tg), lo, hi, self.qmin, self.vqi, self.tree, self.tol, self.max_iter,
-            self.damping, self.step_max, np.empty((nj, 3, 3)), np.empty((nj, 3)))
+            self.damping, self.step_max, np.empty((nj, 3, 3)), np.empty((nj, 3)),
+            np.ones(18))
         return q, pos, rot, it, com
 
     def task_errors(self, q: np.ndarray, tg: PoseTargets):
@@ -161,11 +162,15 @@ class WholeBodyIK:
         return e, J
 
     def solve_plan(self, plan: GaitPlan, q0: np.ndarray | None = None,
-                   q_init: np.ndarray | None = None, limits: bool = True) -> IKResult:
+                   q_init: np.ndarray | None = None, limits: bool = True,
+                   pins: np.ndarray | None = None,
+                   weights: np.ndarray | None = None) -> IKResult:
         """Solve every sample of ``plan``; warm start from the constant-velocity
         prediction of the two previous samples, or from ``q_init[k]`` (e.g. a
         previous pass) if given.  ``limits=False``: this pass without the
-        position and speed limits (the knee branch rule stays)."""
+        position and speed limits (the knee branch rule stays).  ``pins``
+        (n, 12, 2): extra per-sample bounds of the leg joints (None: none);
+        ``weights`` (n, 18): per-sample task weights (None: all ones)."""
         n, nq = len(plan.t), self.model.nq
         q = standing_guess(self.robot, plan.pelvis_z[0]) if q0 is None else q0.copy()
         fixed_names = [f"{s}_toe" for s in rb.SIDES] + list(plan.waist)
@@ -179,12 +184,17 @@ class WholeBodyIK:
         its, nact = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
         qi = np.ascontiguousarray(q_init) if q_init is not None else np.zeros((1, nq))
         free = np.full(len(self.vqi), -np.inf)
+        if pins is None:
+            pins = np.empty((n, len(self.vqi), 2))
+            pins[:, :, 0], pins[:, :, 1] = -np.inf, np.inf
+        W = np.ones((n, 18)) if weights is None else np.ascontiguousarray(weights, float)
         self._kin.solve_frames(q, plan_target_array(plan), fidx, fval, qi, q_init is not None,
                                self.lo if limits else free, self.hi if limits else -free,
                                self.qmin, self.vmax * dt if limits else -free,
                                self.vqi, self.tree,
                                self.tol, self.max_iter, self.damping, self.step_max,
-                               Q, pres, rres, its, com, nact)
+                               Q, pres, rres, its, com, nact,
+                               np.ascontiguousarray(pins, float), W)
         return IKResult(t=plan.t.copy(), q=Q, qpos=rb.qpos_pin_to_mj(Q), com=com,
                         pos_residual=pres, rot_residual=rres, iterations=its,
                         at_limit=self.at_limit(Q, dt))
@@ -383,7 +393,98 @@ def solve_gait_uncached(robot: rb.Robot, params, coarse_dt: float = 0.02,
                            ("fine_2", res2))}}
     plan, res2 = _zmp_passes(robot, solver, plan, res2, params, zc, hips, legs, zmp_passes,
                              info)
+    a_max = getattr(params, "hip_accel_max", np.inf)
+    if np.isfinite(a_max):
+        res2, rep = accel_limited_pass(solver, plan, res2, a_max)
+        info["hip_accel"] = {k: v for k, v in rep.items() if k != "pinned"}
     return plan, res2, info
+
+
+HIP_PITCH_COLS = (2, 8)        # the hip pitches among the IK's 12 leg joints (ACTIVE_LEG x 2)
+SOFT_TASK_WEIGHTS = {"pelvis_rot": 0.1, "pelvis_z": 0.01}   # where a hip is pinned
+ACCEL_WINDOW_S = 0.25          # half width of a re-planned stretch around a violation
+
+
+def accel_limited(h: np.ndarray, a_step: float, margin: int) -> np.ndarray:
+    """The trajectory closest to ``h`` (least squares over the changed
+    stretches) whose second differences stay within ``a_step`` (rad per
+    sample^2: the acceleration limit times dt^2).  Local: each stretch of
+    samples within ``margin`` of a violation is re-planned with its two
+    samples on either side held (by elimination at the start, a stiff
+    penalty at the end), as a bounded least-squares problem in the second
+    differences (``scipy.optimize.lsq_linear``, BVLS); a stretch too short to
+    meet its ends is widened.  Where no second difference exceeds the
+    limit, ``h`` is returned unchanged."""
+    from scipy.optimize import lsq_linear
+    x = np.asarray(h, float).copy()
+    n = len(x)
+    for _ in range(6):
+        d2 = x[2:] - 2 * x[1:-1] + x[:-2]
+        bad = np.nonzero(np.abs(d2) > a_step * (1 + 1e-6))[0] + 1
+        if bad.size == 0:
+            return x
+        for a, b in _stretches(bad, margin, n):
+            x[a:b + 1] = _replan_stretch(x, a, b, a_step, lsq_linear)
+        margin *= 2
+    return x
+
+
+def _stretches(bad: np.ndarray, margin: int, n: int):
+    """Merged [a, b] sample ranges within ``margin`` of the ``bad`` samples,
+    kept two samples off both ends."""
+    out = []
+    for j in bad:
+        a, b = max(2, j - margin), min(n - 3, j + margin)
+        if out and a <= out[-1][1] + 2:
+            out[-1][1] = max(out[-1][1], b)
+        else:
+            out.append([a, b])
+    return out
+
+
+def _replan_stretch(x, a, b, a_step, lsq_linear):
+    """Samples a..b of the closest trajectory to ``x`` with second
+    differences within ``a_step``, x[a-2], x[a-1], x[b+1], x[b+2] held."""
+    m = b - a + 3                      # second differences at samples a..b+2
+    i = np.arange(m)
+    T = np.where(i[:, None] >= i[None, :], i[:, None] - i[None, :] + 1.0, 0.0)
+    lin = x[a - 1] + (i + 1) * (x[a - 1] - x[a - 2])
+    tgt = x[a:b + 3] - lin
+    wt = np.ones(m)
+    wt[-2:] = 1e4                      # the stretch's end meets the held samples
+    res = lsq_linear(T * wt[:, None], tgt * wt, bounds=(-a_step, a_step), method="bvls")
+    return (lin + T @ res.x)[:m - 2]
+
+
+def accel_limited_pass(solver, plan, res, a_max: float, tol: float = 1e-9):
+    """The walk's pass again with each hip pitch's acceleration bounded
+    (issue 9: the 50,000 rpm/s drive ramps the hip's flow at about 68
+    rad/s^2; GaitParams.hip_accel_max): each hip pitch trajectory of ``res``
+    is replaced by :func:`accel_limited` of it, the samples where that moves
+    it by more than ``tol`` are solved again with that hip pinned there and
+    the pelvis attitude and height made soft tasks
+    (:data:`SOFT_TASK_WEIGHTS`: the IK gives up millimetres of pelvis height
+    rather than foot pose).  Returns (IKResult, report dict)."""
+    n = len(plan.t)
+    dt = float(plan.t[1] - plan.t[0])
+    pins = np.empty((n, len(solver.vqi), 2))
+    pins[:, :, 0], pins[:, :, 1] = -np.inf, np.inf
+    W = np.ones((n, 18))
+    pinned = np.zeros(n, bool)
+    margin = int(round(ACCEL_WINDOW_S / dt))
+    hs = {}
+    for c in HIP_PITCH_COLS:
+        h0 = res.q[:, solver.vqi[c]]
+        hs[c] = accel_limited(h0, a_max * dt * dt, margin)
+        pinned |= np.abs(hs[c] - h0) > tol
+    for c in HIP_PITCH_COLS:       # both hips, so one's pin does not move the other
+        pins[pinned, c, 0] = pins[pinned, c, 1] = hs[c][pinned]
+    W[pinned, 12:15] = SOFT_TASK_WEIGHTS["pelvis_rot"]
+    W[pinned, 15] = SOFT_TASK_WEIGHTS["pelvis_z"]
+    if not pinned.any():
+        return res, {"samples_pinned": 0}
+    out = solver.solve_plan(plan, q_init=res.q, pins=pins, weights=W)
+    return out, {"samples_pinned": int(pinned.sum()), "pinned": pinned}
 
 
 def _coarse_passes(solver, params, coarse_dt, zc, off, hips, lk, ground):

@@ -462,14 +462,18 @@ def predict(q0, q1, vqi, out):
 
 
 @njit(cache=True)
-def solve_frame(q, tg, lo, hi, qmin, vqi, tree, tol, max_iter, damping, step_max, oR, op):
+def solve_frame(q, tg, lo, hi, qmin, vqi, tree, tol, max_iter, damping, step_max, oR, op, w):
     """Damped least squares (Levenberg-Marquardt damping ``damping + 1e-2
     |e|^2``) on the 18 tasks, the 12 leg joints ``q[vqi]`` kept in
     [``lo``, ``hi``]; Newton steps scaled to at most ``step_max`` (max norm),
     then each joint raised to ``qmin`` if below (the knee's branch rule, a
     clamp after the step, not a bound of the step's problem), until both residuals are below ``tol`` or ``max_iter`` steps.  ``q`` is
     changed in place; returns (pos residual, rot residual, iterations, CoM,
-    bounds active in the last step)."""
+    bounds active in the last step).  ``w`` (18,): the task rows' weights
+    (the step minimises ``|W (J dq - e)|^2``): they matter only where a
+    bound keeps the tasks from being met exactly (the system is square);
+    all ones is the unweighted step bit for bit.  The residuals are of the
+    unweighted errors."""
     e = np.empty(NT)
     J = np.empty((NT, NX))
     pf = np.empty((2, 3))
@@ -488,6 +492,10 @@ def solve_frame(q, tg, lo, hi, qmin, vqi, tree, tol, max_iter, damping, step_max
         jacobian(tree, oR, op, pf, com, J)
         ee = 0.0
         for i in range(NT):
+            if w[i] != 1.0:
+                e[i] *= w[i]
+                for c in range(NX):
+                    J[i, c] *= w[i]
             ee += e[i] * e[i]
         _normal(J, e, damping + 1e-2 * ee, H, g)
         for i in range(len(vqi)):
@@ -505,7 +513,7 @@ def solve_frame(q, tg, lo, hi, qmin, vqi, tree, tol, max_iter, damping, step_max
 
 @njit(cache=True)
 def solve_frames(q0, tgs, fidx, fval, qinit, use_init, lo, hi, qmin, vstep, vqi, tree,
-                 tol, max_iter, damping, step_max, Q, pres, rres, its, com, nact):
+                 tol, max_iter, damping, step_max, Q, pres, rres, its, com, nact, pin, W):
     """Every frame of a plan (targets ``tgs`` (n, 36), fixed joints
     ``q[fidx] = fval[k]``): warm start from ``qinit[k]`` if ``use_init``,
     else from the constant-velocity prediction of the last two solutions.
@@ -514,6 +522,10 @@ def solve_frames(q0, tgs, fidx, fval, qinit, use_init, lo, hi, qmin, vstep, vqi,
     frame interval) from ``Q[k-1]``, the frame is solved again from the same
     start with the box narrowed to ``Q[k-1] -+ vstep`` (so where no speed
     limit binds the result is the one without speed limits, bit for bit).
+    ``pin`` (n, nv, 2): per frame, extra bounds [pin[k, i, 0], pin[k, i, 1]]
+    of each leg joint (-inf, inf: none) intersected with the box (a joint
+    pinned to a planned value, ``ik.accel_limited_pass``); ``W`` (n, 18):
+    per frame the task weights of :func:`solve_frame`.
     Fills ``Q``, ``pres``, ``rres``, ``its``, ``com``, ``nact`` (bounds
     active in the last Newton step)."""
     n, nj, nv = len(tgs), len(tree[0]), len(vqi)
@@ -522,6 +534,8 @@ def solve_frames(q0, tgs, fidx, fval, qinit, use_init, lo, hi, qmin, vstep, vqi,
     q = q0.copy()
     lok = lo.copy()
     hik = hi.copy()
+    lo1 = lo.copy()
+    hi1 = hi.copy()
     for k in range(n):
         if use_init:
             q = qinit[k].copy()
@@ -529,8 +543,12 @@ def solve_frames(q0, tgs, fidx, fval, qinit, use_init, lo, hi, qmin, vstep, vqi,
             predict(Q[k - 2], Q[k - 1], vqi, q)
         q[fidx] = fval[k]
         qs = q.copy()
+        for i in range(nv):
+            lo1[i] = max(lo[i], pin[k, i, 0])
+            hi1[i] = min(hi[i], pin[k, i, 1])
         pres[k], rres[k], its[k], com[k], nact[k] = solve_frame(
-            q, tgs[k], lo, hi, qmin, vqi, tree, tol, max_iter, damping, step_max, oR, op)
+            q, tgs[k], lo1, hi1, qmin, vqi, tree, tol, max_iter, damping, step_max, oR, op,
+            W[k])
         fast = False
         if k >= 1:
             for i in range(nv):
@@ -539,9 +557,12 @@ def solve_frames(q0, tgs, fidx, fval, qinit, use_init, lo, hi, qmin, vstep, vqi,
         if fast:
             for i in range(nv):
                 qp = Q[k - 1, vqi[i]]
-                lok[i] = max(lo[i], qp - vstep[i])
-                hik[i] = min(hi[i], qp + vstep[i])
+                lok[i] = max(lo1[i], qp - vstep[i])
+                hik[i] = min(hi1[i], qp + vstep[i])
+                if lok[i] > hik[i]:      # a pin beyond the speed limit: the limit wins
+                    lok[i] = hik[i] = min(max(qp, lo[i]), hi[i])
             q = qs
             pres[k], rres[k], its[k], com[k], nact[k] = solve_frame(
-                q, tgs[k], lok, hik, qmin, vqi, tree, tol, max_iter, damping, step_max, oR, op)
+                q, tgs[k], lok, hik, qmin, vqi, tree, tol, max_iter, damping, step_max, oR, op,
+                W[k])
         Q[k] = q

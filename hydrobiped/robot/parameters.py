@@ -32,7 +32,7 @@ __all__ = ["RobotParams", "ServoHip", "FallLimits", "load_robot_params", "robot_
 
 _U = {"": 1.0, "m": 1.0, "s": 1.0, "deg": math.pi / 180.0, "rad": 1.0, "per_s": 1.0,
       "rad_per_rad": 1.0, "rad_s_per_rad": 1.0, "rad_per_m": 1.0, "rad_per_s_m": 1.0,
-      "nm_per_rad": 1.0, "nm_s_per_rad": 1.0, "nm": 1.0}
+      "nm_per_rad": 1.0, "nm_s_per_rad": 1.0, "nm": 1.0, "rad_per_s2": 1.0}
 
 
 def _q(default, unit, lo=-math.inf, hi=math.inf, doc="", lo_open=False):
@@ -74,6 +74,8 @@ class _GaitFile:
     pelvis_roll_amp: float = _q(0.0, "deg", -10.0, 10.0)
     knee_min: float = _q(4.0, "deg", 0.0, 60.0)
     knee_max: float = _q(9.0, "deg", 0.0, 180.0)
+    hip_accel_max: float = _q(100.0, "rad_per_s2", 0.0, lo_open=True,
+                              doc="planned hip-pitch acceleration bound (inf: none)")
     height_window: float = _q(0.08, "s", 0.0, 1.0)
     start_time: float = _q(1.2, "s", 0.0, 10.0)
     end_time: float = _q(1.5, "s", 0.0, 10.0)
