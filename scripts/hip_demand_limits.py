@@ -1,15 +1,16 @@
-"""The robot hips' demand against what the hydraulic drive can do, before
-and after the planned hip-acceleration bound (issues 9 and 15,
+"""The robot hips' demand against what the hydraulic drive can do, without
+and with the planned hip-acceleration bound (issues 9 and 15,
 docs/robot.md "A gait the hydraulic hip can follow").  For the 20-step
-0.25 m plan without the bound (``hip_accel_max`` = inf) and with the shipped
-one, prints the hip-pitch demand's peak rate and acceleration (10 ms plan
-grid and the 1 kHz spline the hips are given) against the drive's
-acceleration limit, the stance knee, the IK residuals (feet; pelvis
-attitude and height, the soft tasks), then the proposed hips' walks on
-seeds 0-2: fall, steps within 5 cm, hip max error per hip, pump reversals
-and PFCV switches per demand reversal.
+plan (0.25 m) without the bound (``hip_accel_max`` = 0, the shipped
+default) and with ``--accel`` rad/s^2, prints the hip-pitch demand's peak
+rate and acceleration (10 ms plan grid and the 1 kHz spline the hips are
+given) against the drive's acceleration limit, the stance knee, the IK
+residuals (feet; pelvis attitude and height, the soft tasks), then the
+proposed hips' walks on seeds 0-2 (fall, steps within 5 cm, hip max error
+per hip, pump reversals and PFCV switches per demand reversal) and the
+servo hips' walks on the same seeds.
 
-    python scripts/hip_demand_limits.py [--step-length 0.25] [--seeds 0,1,2]
+    python scripts/hip_demand_limits.py [--accel 100] [--step-length 0.25] [--seeds 0,1,2]
 """
 import argparse
 import dataclasses
@@ -84,6 +85,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--step-length", type=float, default=0.25)
     ap.add_argument("--seeds", default="0,1,2")
+    ap.add_argument("--accel", type=float, default=100.0, help="the bound, rad/s^2")
     a = ap.parse_args()
     rp = _shipped()
     model = load_model(robot_hip_model_path())
@@ -91,18 +93,27 @@ def main():
     lever = HydraulicHips("proposed").lever_arm(0.0)
     a_drive = drive_acceleration_limit(model, cp, lever)
     print(f"drive: {a_drive:.0f} rad/s^2 at 0 deg (cap side, lever {abs(lever) * 1e3:.1f} mm); "
-          f"shipped bound hip_accel_max = {rp.gait.hip_accel_max:.0f} rad/s^2")
-    cases = {"no bound": dataclasses.replace(rp.gait, hip_accel_max=np.inf,
+          f"shipped hip_accel_max = {rp.gait.hip_accel_max:.0f} rad/s^2 (0: none)")
+    cases = {"no bound": dataclasses.replace(rp.gait, hip_accel_max=0.0,
                                              step_length=a.step_length),
-             "shipped bound": dataclasses.replace(rp.gait, step_length=a.step_length)}
+             f"bound {a.accel:g} rad/s^2": dataclasses.replace(
+                 rp.gait, hip_accel_max=a.accel, step_length=a.step_length)}
     for name, g in cases.items():
         t0 = time.perf_counter()
         figs = plan_figures(g, a_drive)
         print(f"== {name} (plan {time.perf_counter() - t0:.2f} s incl. references)")
         for k, v in figs.items():
             print(f"   {k:45s} " + " / ".join(f"{x:.3g}" for x in np.ravel(v)))
-        for seed in (int(s) for s in a.seeds.split(",")):
-            print("   " + walk_figures(g, seed, model), flush=True)
+        seeds = [int(s) for s in a.seeds.split(",")]
+        for seed in seeds:
+            print("   proposed " + walk_figures(g, seed, model), flush=True)
+        servo = []
+        for seed in seeds:
+            r = run_walk(params=g, seed=seed)
+            servo.append(f"falls {r.fall_time_s:.2f} s" if r.fell else
+                         f"{r.steps_completed}/{r.steps_planned} steps, "
+                         f"{max(r.hip_pitch_max_err_deg.values()):.2f} deg")
+        print("   servo hips, seeds " + ", ".join(map(str, seeds)) + ": " + "; ".join(servo))
 
 
 if __name__ == "__main__":

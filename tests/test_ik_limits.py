@@ -243,7 +243,7 @@ def test_hip_accel_bound_in_the_walks_pass(robot):
     pelvis attitude and height, the soft tasks, give; the samples the pass
     did not pin are the unbounded pass's, bit for bit."""
     a_max = 60.0
-    plan0, res0, _ = ik.solve_gait(robot, gait.GaitParams(steps=3, hip_accel_max=np.inf))
+    plan0, res0, _ = ik.solve_gait(robot, gait.GaitParams(steps=3, hip_accel_max=0.0))
     plan, res, info = ik.solve_gait(robot, gait.GaitParams(steps=3, hip_accel_max=a_max))
     s = ik.WholeBodyIK(robot)
     dt = plan.params.dt

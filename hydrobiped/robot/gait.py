@@ -76,10 +76,12 @@ class GaitParams:
                                        # allows where the reach permits (pi: no bound;
                                        # issue 15: <= 10 deg in the walk, docs/robot.md;
                                        # flat ground only: ik.solve_gait)
-    hip_accel_max: float = 100.0       # rad/s^2, the hip pitches' planned acceleration
+    hip_accel_max: float = 0.0         # rad/s^2, the hip pitches' planned acceleration
                                        # bound on the plan grid (ik.accel_limited_pass;
-                                       # inf: none; docs/robot.md, "A gait the
-                                       # hydraulic hip can follow")
+                                       # 0: none, the default: 100 cut the hydraulic
+                                       # hips' error but made the servo walks fall,
+                                       # docs/robot.md, "A gait the hydraulic hip can
+                                       # follow")
     height_window: float = 0.08        # s, smoothing window of the pelvis height
     start_time: float = 1.2            # s standing before the first step
     end_time: float = 1.5              # s standing after the last step

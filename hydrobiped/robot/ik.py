@@ -393,8 +393,8 @@ def solve_gait_uncached(robot: rb.Robot, params, coarse_dt: float = 0.02,
                            ("fine_2", res2))}}
     plan, res2 = _zmp_passes(robot, solver, plan, res2, params, zc, hips, legs, zmp_passes,
                              info)
-    a_max = getattr(params, "hip_accel_max", np.inf)
-    if np.isfinite(a_max):
+    a_max = getattr(params, "hip_accel_max", 0.0)
+    if a_max > 0.0:                # 0: no bound
         res2, rep = accel_limited_pass(solver, plan, res2, a_max)
         info["hip_accel"] = {k: v for k, v in rep.items() if k != "pinned"}
     return plan, res2, info

@@ -74,8 +74,8 @@ class _GaitFile:
     pelvis_roll_amp: float = _q(0.0, "deg", -10.0, 10.0)
     knee_min: float = _q(4.0, "deg", 0.0, 60.0)
     knee_max: float = _q(9.0, "deg", 0.0, 180.0)
-    hip_accel_max: float = _q(100.0, "rad_per_s2", 0.0, lo_open=True,
-                              doc="planned hip-pitch acceleration bound (inf: none)")
+    hip_accel_max: float = _q(0.0, "rad_per_s2", 0.0, 1e6,
+                              doc="planned hip-pitch acceleration bound (0: none)")
     height_window: float = _q(0.08, "s", 0.0, 1.0)
     start_time: float = _q(1.2, "s", 0.0, 10.0)
     end_time: float = _q(1.5, "s", 0.0, 10.0)
