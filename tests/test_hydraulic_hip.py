@@ -383,3 +383,22 @@ def test_20_step_walk_with_motor_lag_and_bulk_modulus_mismatch(controller):
     r = walk.run_walk(steps=20, hip_actuator=hips, seed=0)
     assert not r.fell, f"fell at {r.fall_time_s} s ({r.fall_cause})"
     assert r.sim_time_s == pytest.approx(1.2 + 20 * 0.96 + 1.5, abs=2e-3)   # the whole plan
+
+
+def test_hip_accel_bound_cuts_the_touchdown_error_and_stands():
+    """The plan's hip-acceleration bound (GaitParams.hip_accel_max = 100
+    rad/s^2, off by default; docs/robot.md "A gait the hydraulic hip can
+    follow"), proposed hips, seed 0.  Measured: 4 steps, hip max error 7.88 /
+    9.12 deg without the bound, 9.01 / 4.36 with it (the right hip's error
+    was the first touchdown's lag); 2 steps and 4 s standing: falls at 5.88 s
+    without (test_standing_after_a_short_walk), stands with it."""
+    import dataclasses
+    from hydrobiped.robot import gait
+    p = dataclasses.replace(gait.GaitParams(), steps=4, hip_accel_max=100.0)
+    r = walk.run_walk(params=p, hip_actuator=HydraulicHips("proposed"), seed=0)
+    assert not r.fell
+    assert r.hip_pitch_max_err_deg["right"] < 6.0
+    assert r.hip_pitch_max_err_deg["left"] < 10.5
+    p = dataclasses.replace(gait.GaitParams(), steps=2, end_time=4.0, hip_accel_max=100.0)
+    r = walk.run_walk(params=p, hip_actuator=HydraulicHips("proposed"), seed=0)
+    assert not r.fell, f"fell at {r.fall_time_s} s ({r.fall_cause})"

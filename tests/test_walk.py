@@ -200,3 +200,17 @@ def test_hooks_run_every_step_and_can_push_or_stop():
     assert seen == list(range(len(seen))) and len(seen) == len(r.time) + 1
     np.testing.assert_array_equal(r.com[:1000], base.com[:1000])      # before the push
     assert r.com[-1, 1] - base.com[-1, 1] > 1e-3                     # pushed to +y
+
+
+@pytest.mark.xfail(strict=True, reason="measured: with the planned hip-acceleration bound "
+                   "(hip_accel_max 100 rad/s^2) the servo-hip walk falls sideways at 6.61 s "
+                   "(seed 1; 10 of 15 servo walks at 0.15-0.30 m fall, none without the "
+                   "bound); the bound is off by default (docs/robot.md)")
+def test_servo_walk_with_the_hip_accel_bound_does_not_fall():
+    """The plan with the hips' acceleration bound (ik.accel_limited_pass) on
+    the stiff servo hips, 8 steps, seed 1: it should walk as the unbounded
+    plan does (test_20_step_walk_servo_hips_does_not_fall)."""
+    from hydrobiped.robot import gait
+    params = dataclasses.replace(gait.GaitParams(), steps=8, hip_accel_max=100.0)
+    r = walk.run_walk(params=params, seed=1)
+    assert not r.fell, f"fell at {r.fall_time_s} s ({r.fall_cause})"
