@@ -484,10 +484,14 @@ def solve_frame(q, tg, lo, hi, qmin, vqi, tree, tol, max_iter, damping, step_max
     v = np.empty(NX)
     for i in range(len(vqi)):
         q[vqi[i]] = min(max(q[vqi[i]], lo[i]), hi[i])
-    it, nact = 0, 0
+    soft = False                       # weighted rows: the residual need not vanish,
+    for i in range(NT):                # so also stop when the step has (1e-10 rad)
+        if w[i] != 1.0:
+            soft = True
+    it, nact, nrm = 0, 0, np.inf
     while True:
         pos, rot, com = errors(q, tg, tree, oR, op, pf, e)
-        if max(pos, rot) < tol or it >= max_iter:
+        if max(pos, rot) < tol or it >= max_iter or (soft and nrm < 1e-10):
             return pos, rot, it, com, nact
         jacobian(tree, oR, op, pf, com, J)
         ee = 0.0
