@@ -11,6 +11,11 @@ per hip, pump reversals and PFCV switches per demand reversal) and the
 servo hips' walks on the same seeds.
 
     python scripts/hip_demand_limits.py [--accel 100] [--step-length 0.25] [--seeds 0,1,2]
+    HYDROBIPED_PLAN_CACHE=off python scripts/hip_demand_limits.py --timing 5
+
+``--timing N``: only the planning time (``plan_walk``: gait, IK and the
+references) without and with the bound, N interleaved runs each in this
+process (run it with the plan cache off), medians and their ratio.
 """
 import argparse
 import dataclasses
@@ -81,13 +86,34 @@ def walk_figures(g, seed: int, model) -> str:
             f"switches {sw} per demand reversal")
 
 
+def timing(rp, accel: float, step_length: float, n: int) -> None:
+    """Median planning time without / with the bound (interleaved runs)."""
+    import os
+    cases = {0.0: [], accel: []}
+    for _ in range(n + 1):                       # the first round compiles / warms up
+        for a_max in cases:
+            g = dataclasses.replace(rp.gait, hip_accel_max=a_max, step_length=step_length)
+            t0 = time.perf_counter()
+            plan_walk(g, rp.balance)
+            cases[a_max].append(time.perf_counter() - t0)
+    med = {k: float(np.median(v[1:])) for k, v in cases.items()}
+    print(f"plan_walk, {rp.gait.steps} steps of {step_length} m, medians of {n} "
+          f"(plan cache {os.environ.get('HYDROBIPED_PLAN_CACHE', 'on')}, load average "
+          f"{os.getloadavg()[0]:.1f}): no bound {med[0.0]:.3f} s, bound {accel:g} rad/s^2 "
+          f"{med[accel]:.3f} s, ratio {med[accel] / med[0.0]:.2f}")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--step-length", type=float, default=0.25)
     ap.add_argument("--seeds", default="0,1,2")
     ap.add_argument("--accel", type=float, default=100.0, help="the bound, rad/s^2")
+    ap.add_argument("--timing", type=int, default=0, help="only time the planning, N runs")
     a = ap.parse_args()
     rp = _shipped()
+    if a.timing:
+        timing(rp, a.accel, a.step_length, a.timing)
+        return
     model = load_model(robot_hip_model_path())
     cp = load_robot_controller_params()
     lever = HydraulicHips("proposed").lever_arm(0.0)
