@@ -30,6 +30,13 @@ seconds, against the 0.3 s target; its configuration and velocity limits
 are the box constraints solved here.
 Residuals reported: position (feet, pelvis height, CoM) in m and
 orientation (feet, pelvis) in rad, max over the trajectory.
+
+Hip acceleration (issues 9 and 15; ``GaitParams.hip_accel_max``, 0 = off,
+the shipped default): :func:`accel_limited_pass` re-solves the walk's pass
+with both hip pitches pinned to the closest trajectory whose second
+differences stay within the bound (:func:`accel_limited`) and the pelvis
+attitude and height as soft, lower-weighted tasks; measured in
+docs/robot.md ("A gait the hydraulic hip can follow").
 """
 from __future__ import annotations
 
