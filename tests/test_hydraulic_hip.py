@@ -86,9 +86,10 @@ def test_two_runs_identical(ctl):
 
 def test_short_hydraulic_walk_tracking(hyd_walk):
     """Measured (proposed, 4 steps, seed 0, models/controller_robot.toml: the
-    bench's structure and gains, 50,000 rpm/s drive, leg-attitude ankles): no
-    fall, hip max error 7.80 / 9.12 deg (L/R), RMS 2.98 / 2.21 deg, stance
-    knee 9.1 deg.  Thresholds: 10.5 deg (max), 3.5 deg (RMS).  The paper's
+    bench's structure and gains, 50,000 rpm/s drive, leg-attitude ankles, the
+    plan's hip-acceleration bound of robot.toml [hydraulic_hip]): no fall,
+    hip max error 9.01 / 4.36 deg (L/R; 7.80 / 9.12 without the bound), RMS
+    2.89 / 1.61 deg, stance knee 9.0 deg.  Thresholds: 10.5 deg (max), 3.5 deg (RMS).  The paper's
     1.6 deg is missed (test_short_walk_meets_paper_hip_error, strict xfail)."""
     _, r = hyd_walk
     assert not r.fell
@@ -110,7 +111,7 @@ def test_short_hydraulic_walk_places_every_step(hyd_walk):
     assert r.steps_completed == STEPS
 
 
-@pytest.mark.xfail(reason="realistic hips track to 7.8 / 9.1 deg on this walk (legacy torque "
+@pytest.mark.xfail(reason="realistic hips track to 9.0 / 4.4 deg on this walk (legacy torque "
                           "servo: 0.85 / 0.90); the paper's walking figure is 1.6 deg",
                    strict=True)
 def test_short_walk_meets_paper_hip_error(hyd_walk):
@@ -195,24 +196,27 @@ def test_standing_needs_leg_attitude_ankles(leg_att):
 
 @pytest.mark.slow
 def test_20_step_hydraulic_walk_proposed():
-    """Proposed controller, 20 steps, seed 0, models/controller_robot.toml:
-    measured no fall, hip max error 8.02 / 9.12 deg (L/R), RMS 2.83 / 2.96
-    deg, stance knee 9.2 deg (seeds 1, 2 also walk: worst max error 12.9
-    deg).  Falls are chaotic in the gains and the seed, so this checks one
-    deterministic walk; thresholds: measured + ~10 %."""
+    """Proposed controller, 20 steps, seed 0, models/controller_robot.toml,
+    the plan's hip-acceleration bound (robot.toml [hydraulic_hip]): measured
+    no fall, hip max error 7.32 / 5.61 deg (L/R; 8.46 / 9.12 without the
+    bound), RMS 2.32 / 2.14 deg, stance knee 9.3 deg, PFCV switches 0.80 /
+    0.75 and pump reversals 0.89 / 0.77 per demand reversal.  Falls are
+    chaotic in the gains and the seed, so this checks one deterministic
+    walk; thresholds: measured + ~10-20 %."""
     hips = HydraulicHips("proposed", seed=0, n_steps=20 * 960 + 4000)
     r = walk.run_walk(steps=20, hip_actuator=hips, seed=0)
     assert not r.fell, f"fell at {r.fall_time_s} s"
     # every planned step touched down (from the contacts); the 5 cm
-    # placement count (14 / 20 measured) is a strict xfail below
+    # placement count (13 / 20 measured) is a strict xfail below
     assert sum(t["t_touch_s"] is not None for t in r.touchdowns) == 20
     for s in ("left", "right"):
-        assert r.hip_pitch_max_err_deg[s] < 10.0
-        assert r.hip_pitch_rms_err_deg[s] < 3.3
+        assert r.hip_pitch_max_err_deg[s] < 8.5
+        assert r.hip_pitch_rms_err_deg[s] < 2.7
     assert r.knee_stance_max_flexion_deg < 10.0
     assert r.distance_m > 4.5
     for a in _actuation(hips, r).values():
         assert a["pump_reversals_per_demand_reversal"] <= 2.0
+        assert a["pfcv_switches_per_demand_reversal"] <= 0.9     # issue 9: at most 1
         assert a["speed_limit_fraction"] <= 0.01
 
 
@@ -340,23 +344,23 @@ def test_hip_outside_its_working_range_ends_the_walk_as_a_fall():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="issue 15: the 20-step proposed walk places 14 / 20 steps within 5 cm "
-                          "of the plan (relative to the stance foot; worst 12.9 cm)", strict=True)
+@pytest.mark.xfail(reason="issue 15: the 20-step proposed walk places 13 / 20 steps within 5 cm "
+                          "of the plan (relative to the stance foot; worst 12.3 cm)", strict=True)
 def test_20_step_hydraulic_walk_places_every_step():
     hips = HydraulicHips("proposed", seed=0, n_steps=20 * 960 + 4000)
     r = walk.run_walk(steps=20, hip_actuator=hips, seed=0)
     assert r.steps_completed == 20
 
 
-@pytest.mark.parametrize("hips", ["servo", pytest.param("proposed", marks=pytest.mark.xfail(
-    strict=True, reason="measured: hydraulic hips, the robot falls at 5.88 s (trunk_tilt)"))])
+@pytest.mark.parametrize("hips", ["servo", "proposed"])
 def test_standing_after_a_short_walk(hips):
     """Two steps, then 4 s standing (the default walk stands only 1.5 s after
-    its last step).  The servo hips stand.  With the hydraulic hips the robot
-    tips backward as one body (trunk tilt over 35 deg at 5.88 s) while the hips
-    hold their demand to within a few degrees (seeds 1, 2: falls at 4.99 s,
-    stands): the ankle strategy alone does not recover it (docs/control.md, "The robot's hips"; issue 15).  Strict
-    xfail until the balance controller handles it."""
+    its last step).  The servo hips stand.  The hydraulic hips stand since the
+    plan bounds their hip-pitch acceleration (robot.toml [hydraulic_hip];
+    seeds 0-2 stand).  Without the bound the robot tipped backward as one body
+    (trunk tilt over 35 deg at 5.88 s, seed 0; 4.99 s, seed 1) while the hips
+    held their demand to within a few degrees (docs/control.md, "The robot's
+    hips"; issue 15)."""
     import dataclasses
     from hydrobiped.robot import gait
     params = dataclasses.replace(gait.GaitParams(), steps=2, end_time=4.0)
@@ -367,14 +371,15 @@ def test_standing_after_a_short_walk(hips):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("controller", ["proposed", "improved"])
-@pytest.mark.xfail(strict=True, reason="measured: proposed falls at 8.65 s, improved at "
-                   "13.5 s (trunk_tilt; seeds 1, 2: 6.95 / 6.75 and 20.35 / 15.94 s)")
+@pytest.mark.xfail(strict=True, reason="measured: proposed falls at 6.02 s, improved at "
+                   "10.86 s (trunk_tilt; seeds 1, 2: 4.93 / 6.68 and 13.05 / 10.42 s)")
 def test_20_step_walk_with_motor_lag_and_bulk_modulus_mismatch(controller):
     """Issue 15 item 4: the plant's drive has the catalog's motor_lag (20 ms)
     and its oil is 5 % stiffer than the controllers' model (the predictor and
     the pressure mode keep the nominal file).  Measured, seeds 0-2: every
-    walk falls (trunk tilt), proposed at 6.8-8.7 s, improved at 13.5-20.4 s
-    (before the IK's rounding changed, improved walked the 20 steps on
+    walk falls (trunk tilt), proposed at 4.9-6.7 s, improved at 10.4-13.1 s
+    with the plan's hip-acceleration bound (6.8-8.7 and 13.5-20.4 s without
+    it; before the IK's rounding changed, improved walked the 20 steps on
     the three seeds: the margin is thin, docs/control.md)."""
     base = load_model(robot_hip_model_path())
     plant = base.replace(**{"effects.motor_lag": 0.02,
@@ -387,8 +392,8 @@ def test_20_step_walk_with_motor_lag_and_bulk_modulus_mismatch(controller):
 
 def test_hip_accel_bound_cuts_the_touchdown_error_and_stands():
     """The plan's hip-acceleration bound (GaitParams.hip_accel_max = 100
-    rad/s^2, off by default; docs/robot.md "A gait the hydraulic hip can
-    follow"), proposed hips, seed 0.  Measured: 4 steps, hip max error 7.88 /
+    rad/s^2, the hydraulic hips' default through robot.toml [hydraulic_hip];
+    docs/robot.md "A gait the hydraulic hip can follow"), proposed hips, seed 0.  Measured: 4 steps, hip max error 7.88 /
     9.12 deg without the bound, 9.01 / 4.36 with it (the right hip's error
     was the first touchdown's lag); 2 steps and 4 s standing: falls at 5.88 s
     without (test_standing_after_a_short_walk), stands with it."""

@@ -94,6 +94,9 @@ class HydraulicHips:
     # fields): the ankles' pitch PD on the stance leg's attitude, not through
     # the compliant hip (docs/control.md, "The robot's hips")
     balance_overrides = (("ankle_leg_att", 1.0),)
+    # the plan asks these hips for no more hip-pitch acceleration than
+    # models/robot.toml [hydraulic_hip] allows (robot.walk.gait_for_hips)
+    drive_limited = True
 
     def __init__(self, controller: str = "proposed", model: Model | None = None,
                  controller_model: Model | None = None, seed: int = 0,

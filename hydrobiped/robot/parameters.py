@@ -8,7 +8,9 @@ the circuit and controller files):
 * ``[balance]``: the stabiliser (:class:`~hydrobiped.robot.balance.BalanceGains`);
 * ``[servo_hip]``: the electric hip-pitch servo of ``--hips servo``
   (:class:`~hydrobiped.robot.walk.ServoHipActuator`);
-* ``[fall]``: the fall limits of the walk.
+* ``[fall]``: the fall limits of the walk;
+* ``[hydraulic_hip]``: what the plan asks of hydraulic hips
+  (:class:`HydraulicHipPlan`).
 
 A file may name ``base = "other.toml"`` (relative to itself, or else a
 bundled file of that name) whose values it then overrides; keys it omits keep
@@ -28,7 +30,8 @@ from hydrobiped.robot.gait import GaitParams
 from hydrobiped.params import ModelFileError, base_path, models_dir, q, read_toml, section_from
 from hydrobiped.robot.balance import BalanceGains
 
-__all__ = ["RobotParams", "ServoHip", "FallLimits", "load_robot_params", "robot_params_path"]
+__all__ = ["RobotParams", "ServoHip", "FallLimits", "HydraulicHipPlan", "load_robot_params",
+           "robot_params_path"]
 
 _U = {"": 1.0, "m": 1.0, "s": 1.0, "deg": math.pi / 180.0, "rad": 1.0, "per_s": 1.0,
       "rad_per_rad": 1.0, "rad_s_per_rad": 1.0, "rad_per_m": 1.0, "rad_per_s_m": 1.0,
@@ -44,6 +47,13 @@ class ServoHip:
     kp: float = _q(4000.0, "nm_per_rad", 0.0, doc="position gain")
     kd: float = _q(60.0, "nm_s_per_rad", 0.0, doc="rate gain")
     tau_max: float = _q(300.0, "nm", 0.0, lo_open=True, doc="torque limit")
+
+
+@dataclass(frozen=True)
+class HydraulicHipPlan:
+    hip_accel_max: float = _q(100.0, "rad_per_s2", 0.0, 1e6,
+                              doc="the plan's hip-pitch acceleration bound when the hips are "
+                                  "hydraulic and [gait] sets none (0: none either)")
 
 
 @dataclass(frozen=True)
@@ -115,6 +125,7 @@ class RobotParams:
     balance: BalanceGains = field(default_factory=BalanceGains)
     servo_hip: ServoHip = field(default_factory=ServoHip)
     fall: FallLimits = field(default_factory=FallLimits)
+    hydraulic_hip: HydraulicHipPlan = field(default_factory=HydraulicHipPlan)
     source: str = field(default="", repr=False, compare=False)
 
 
@@ -143,7 +154,8 @@ def _section(where: str, sec: str, table, current, schema: type | None):
     return dataclasses.replace(current, **kw)
 
 
-_SCHEMAS = {"gait": _GaitFile, "balance": _BalanceFile, "servo_hip": None, "fall": None}
+_SCHEMAS = {"gait": _GaitFile, "balance": _BalanceFile, "servo_hip": None, "fall": None,
+            "hydraulic_hip": None}
 
 
 def _base(where: str, p: Path, data: dict) -> RobotParams:

@@ -86,8 +86,8 @@ from hydrobiped.robot.parameters import FallLimits, RobotParams, load_robot_para
 from hydrobiped.robot.balance import V_HQ, V_HV, V_SOLE, Balance, BalanceGains
 from hydrobiped.robot.references import HIP_JOINTS, SERVO_JOINTS, WalkRefs, walk_references
 
-__all__ = ["run_walk", "plan_walk", "simulate", "walk_result", "WalkResult", "WalkPlan",
-           "ServoHipActuator", "HipActuator", "BalanceGains", "balance_gains_for",
+__all__ = ["run_walk", "plan_walk", "gait_for_hips", "simulate", "walk_result", "WalkResult",
+           "WalkPlan", "ServoHipActuator", "HipActuator", "BalanceGains", "balance_gains_for",
            "convex_hull_xy", "DT", "CONTACT_PERIOD", "SERVO_JOINTS", "HIP_JOINTS"]
 
 DT = 0.001                     # physics step [s] (also set in the MJCF)
@@ -153,6 +153,17 @@ def balance_gains_for(hip, base: BalanceGains | None = None) -> BalanceGains:
     hydraulic hips set ``ankle_leg_att = 1``)."""
     base = base if base is not None else _shipped().balance
     return dataclasses.replace(base, **dict(getattr(hip, "balance_overrides", {})))
+
+
+def gait_for_hips(hip, params: gt.GaitParams, rp: RobotParams | None = None) -> gt.GaitParams:
+    """The gait the walk plans for a hip actuator: ``params``, and for an
+    actuator that declares ``drive_limited`` (the hydraulic hips) the
+    hip-pitch acceleration bound of ``rp`` (default ``models/robot.toml``)
+    ``[hydraulic_hip]`` where ``params`` sets none (docs/robot.md)."""
+    if not getattr(hip, "drive_limited", False) or params.hip_accel_max > 0.0:
+        return params
+    rp = rp if rp is not None else _shipped()
+    return dataclasses.replace(params, hip_accel_max=rp.hydraulic_hip.hip_accel_max)
 
 
 @dataclass
@@ -531,6 +542,7 @@ def run_walk(steps: int = 20, step_length: float = 0.25, step_time: float = 0.96
     if params is None:
         params = dataclasses.replace(rp.gait, steps=steps, step_length=step_length,
                                      step_time=step_time)
+    params = gait_for_hips(hip, params, rp)
     wp = plan_walk(params, gains, bool(getattr(hip, "uses_torque_feedforward", False)),
                    rp.fall, terrain)
     m = wp.robot.mj_model
