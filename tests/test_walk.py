@@ -214,3 +214,24 @@ def test_servo_walk_with_the_hip_accel_bound_does_not_fall():
     params = dataclasses.replace(gait.GaitParams(), steps=8, hip_accel_max=100.0)
     r = walk.run_walk(params=params, seed=1)
     assert not r.fell, f"fell at {r.fall_time_s} s ({r.fall_cause})"
+
+
+def test_gait_for_hips_bounds_only_drive_limited_hips():
+    """The plan bounds the hip-pitch acceleration for hips that declare
+    ``drive_limited`` (the hydraulic hips), from robot.toml [hydraulic_hip],
+    unless the gait sets its own bound; the servo hips' plan is unchanged."""
+    import dataclasses
+    from hydrobiped.robot import gait
+    from hydrobiped.robot.hydraulic_hip import HydraulicHips
+    from hydrobiped.robot.parameters import load_robot_params
+    rp = load_robot_params()
+    g = gait.GaitParams()
+    assert g.hip_accel_max == 0.0 and rp.hydraulic_hip.hip_accel_max == 100.0
+    servo = walk.ServoHipActuator(4000.0, 60.0, 300.0)
+    assert walk.gait_for_hips(servo, g, rp) is g
+    assert walk.gait_for_hips(HydraulicHips("proposed"), g, rp).hip_accel_max == 100.0
+    own = dataclasses.replace(g, hip_accel_max=70.0)
+    assert walk.gait_for_hips(HydraulicHips("proposed"), own, rp).hip_accel_max == 70.0
+    none = dataclasses.replace(rp, hydraulic_hip=dataclasses.replace(rp.hydraulic_hip,
+                                                                       hip_accel_max=0.0))
+    assert walk.gait_for_hips(HydraulicHips("proposed"), g, none).hip_accel_max == 0.0
