@@ -34,7 +34,10 @@ Procedure (:func:`diagnose`; the README's diagnosis section says why):
    is also scored at each candidate's nuisances (its effects switched off)
    and the best of those is the ``none`` reference.
 7. **Equivalence**: candidates with as many effects as the winner within
-   ``DELTA_BIC`` of it are listed as equivalent explanations.
+   ``DELTA_BIC`` of it are listed as equivalent explanations; so is the
+   winner with a leak swapped for the other leak (valves open) when both fit
+   the training part alike (whitened training residuals within
+   ``DELTA_BIC``; :func:`leak_swap_alike`).
 8. **Uncertainty** from the training Jacobian (with the prior rows):
    cov = s^2 (J^T J)^-1, by the delta method in SI.
 """
@@ -50,10 +53,10 @@ import numpy as np
 from hydrobiped.ident.calibration import NUISANCES, apply_nuisances, identifiable
 from hydrobiped.ident.dataset import DataError, Dataset
 from hydrobiped.ident.fit import (CHANNELS, Candidate, FitProblem, cause_name, criterion, fill,
-                           final_lsq, judge, score)
+                           final_lsq, forecast, judge, score)
 from hydrobiped.ident.search import (NONE_REFRESH, Workers, available_cores, fit_none, fit_pairs,
                               fit_singles, fit_swaps)
-from hydrobiped.ident.effects import apply_effect, get_effect, observable_effects
+from hydrobiped.ident.effects import EQUIVALENT, apply_effect, get_effect, observable_effects
 from hydrobiped.ident.noise_model import DETREND_S, fit_noise_model, white_noise_model
 from hydrobiped.runlog import PRESSURE_COLUMNS
 from hydrobiped.params import Model
@@ -181,6 +184,7 @@ class Diagnosis:
     noise_model: dict
     workers: int = 1
     rejected: list[str] = field(default_factory=list)   # pairs dropped after the first horizon
+    open_loop: dict = field(default_factory=dict)   # the test part simulated open loop
 
     @property
     def causes(self) -> list[str]:
@@ -209,7 +213,7 @@ class Diagnosis:
             "parameters": dict(b.params), "uncertainty": dict(b.uncertainty),
             "nominal_rmse": self.nominal_rmse, "extended_rmse": self.extended_rmse,
             "gain": self.gain, "gain_channels": self.gain_channels,
-            "effect_gain": self.effect_gain,
+            "effect_gain": self.effect_gain, "open_loop": self.open_loop,
             "ranking": [{"effect": c.effect, "causes": sorted(c.effects),
                          "heldout_rmse": c.heldout_rmse, "criterion": c.criterion,
                          "parameters": c.params} for c in self.ranking],
@@ -288,7 +292,8 @@ def _separately_determined(c: Candidate) -> bool:
     return True
 
 
-def select(c0: Candidate, singles: list[Candidate], pairs: list[Candidate]):
+def select(c0: Candidate, singles: list[Candidate], pairs: list[Candidate],
+           scenario: str | None = None):
     """Winner and equivalent explanations (module docstring, steps 6-7)."""
     ref = _none_reference(c0, singles + pairs)
     by = {c.effects[0]: c for c in singles}
@@ -305,9 +310,34 @@ def select(c0: Candidate, singles: list[Candidate], pairs: list[Candidate]):
     if best is not c0:
         equivalent = [c for c in singles + pairs if c is not best
                       and len(c.effects) == len(best.effects)
-                      and c.criterion < best.criterion + DELTA_BIC]
+                      and (c.criterion < best.criterion + DELTA_BIC
+                           or leak_swap_alike(c, best, scenario))]
         equivalent.sort(key=lambda c: c.criterion)
     return best, equivalent, ref
+
+
+def _swapped(a: Candidate, b: Candidate, scenario: str) -> bool:
+    """``a`` is ``b`` with one law replaced by its equivalent law in this
+    scenario (with valves open: the piston leak for the pump leak or back)."""
+    for x, y in EQUIVALENT.get(scenario or "", ()):
+        for p, q in ((x, y), (y, x)):
+            if p in a.effects and q in b.effects and q not in a.effects and p not in b.effects \
+                    and set(a.effects) - {p} == set(b.effects) - {q}:
+                return True
+    return False
+
+
+def leak_swap_alike(c: Candidate, best: Candidate, scenario: str | None) -> bool:
+    """Equivalence where the two leaks are not identifiable: ``c`` is the
+    winner with a leak swapped for the other leak (valves open) and both fit
+    the training part alike, their whitened training residuals within
+    ``DELTA_BIC`` (``n ln(RSS_c / RSS_best)``, the same parameter count)."""
+    if not (scenario and _swapped(c, best, scenario)):
+        return False
+    a, b, n = c.train_white_rss, best.train_white_rss, best.n_train_white
+    if not (n > 0 and a > 0 and b > 0):
+        return False
+    return abs(n * math.log(a / b)) < DELTA_BIC
 
 
 def _gains(prob: FitProblem, nominal: dict, ext: dict, none: dict):
@@ -320,6 +350,23 @@ def _gains(prob: FitProblem, nominal: dict, ext: dict, none: dict):
     effect_gain = 1.0 - total(ext) / max(total(none), 1e-300)
     per = {c: (1.0 - ext[c] / nominal[c]) if nominal[c] > 0 else 0.0 for c in prob.chans}
     return gain, per, effect_gain
+
+
+def _test_gains(prob: FitProblem, m0: Model, ext: Model, c0: Candidate, sim_nom, shot_nom):
+    """Test-part RMS and gains of the extended model against the nominal one
+    and the calibrated `none`: on the restarted forecast (the criterion's
+    kind, :func:`forecast`) and, reported beside it, open loop."""
+    sim_ext, shot_ext, _ = forecast(prob, ext, np.zeros(len(prob.chans)))
+    n = prob.n_val
+    rms = {}
+    for key, a, b in (("restarted", shot_nom, shot_ext), ("open", sim_nom, sim_ext)):
+        rms[key] = [{c: float(np.sqrt(np.mean((s[n:, j] - prob.meas[n:, j]) ** 2)))
+                     for j, c in enumerate(prob.chans)} for s in (a, b)]
+    gain, gain_ch, effect_gain = _gains(prob, *rms["restarted"], c0.test_rmse_channels)
+    g_open, _, eg_open = _gains(prob, *rms["open"], c0.test_rmse_open)
+    open_loop = {"gain": g_open, "effect_gain": eg_open, "nominal_rmse": rms["open"][0],
+                 "extended_rmse": rms["open"][1], "restarted": rms["restarted"]}
+    return gain, gain_ch, effect_gain, open_loop
 
 
 def _candidate_names(chans, scenario, effects):
@@ -349,7 +396,7 @@ def _search(prob, pool, max_nfev, horizons, dt, say, names, pairs, scenario):
     if doubles:
         # the equivalent-leak swap of a winning pair, fitted so that it can
         # be named or listed as equivalent (judged with the same noise model)
-        best = select(c0, singles, doubles)[0]
+        best = select(c0, singles, doubles, scenario)[0]
         swaps, rej = fit_swaps(prob, best, {c.effects for c in doubles}, max_nfev, horizons,
                                pool, scenario)
         rejected = rejected + rej
@@ -376,10 +423,9 @@ def diagnose(ds: Dataset, model: Model, *, decimate: int | None = None,
     horizons = sorted({max(20 * dec, int(round(n_train * f))) for f in HORIZONS})
     say(f"replaying the nominal model ({ds.t.size} samples, {ds.t[-1] - ds.t[0]:.2f} s, "
         f"channels {', '.join(chans)}); {workers} worker process(es)")
-    sim_nom = prob.simulate(m0, ds)
+    zero = np.zeros(len(chans))
+    sim_nom, shot_nom, _ = forecast(prob, m0, zero)
     table, conc = residual_map(ds, sim_nom, chans, noise)
-    d_nom = sim_nom[n_val:] - prob.meas[n_val:]
-    nominal_rmse = {c: float(np.sqrt(np.mean(d_nom[:, j] ** 2))) for j, c in enumerate(chans)}
     say("fitting none (calibration nuisances only)")
     pool = Workers(prob, workers)
     try:
@@ -388,20 +434,17 @@ def diagnose(ds: Dataset, model: Model, *, decimate: int | None = None,
             _candidate_names(chans, scenario, effects), pairs, scenario)
     finally:
         pool.close()
-    best, equivalent, ref = select(c0, singles, doubles)
+    best, equivalent, ref = select(c0, singles, doubles, scenario)
     ext = extended_model(model, best.effects, best.params, 1.0, best.scales, best.offsets)
-    sim_ext = prob.simulate(ext, ds)
-    d_ext = sim_ext[n_val:] - prob.meas[n_val:]
-    extended_rmse = {c: float(np.sqrt(np.mean(d_ext[:, j] ** 2))) for j, c in enumerate(chans)}
-    gain, gain_ch, effect_gain = _gains(prob, nominal_rmse, extended_rmse,
-                                        c0.test_rmse_channels)
+    gain, gain_ch, effect_gain, open_loop = _test_gains(prob, m0, ext, c0, sim_nom, shot_nom)
+    nominal_rmse, extended_rmse = open_loop.pop("restarted")
     ranking = sorted([c0] + singles + doubles, key=lambda c: c.criterion)
     secs = time.perf_counter() - t_start
     say(f"done: cause {cause_name(best.effects)} in {secs:.1f} s")
     return Diagnosis(cause_name(best.effects), scenario, chans, noise, best, ranking,
                      equivalent, nominal_rmse, extended_rmse, gain, gain_ch, effect_gain,
                      table, conc, float(ds.t[n_train]), float(ds.t[n_val]), secs, ext,
-                     held, noise_m.as_json(chans), workers, rejected)
+                     held, noise_m.as_json(chans), workers, rejected, open_loop)
 
 
 from hydrobiped.ident.report import format_report  # noqa: E402  (re-export)

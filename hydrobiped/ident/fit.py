@@ -24,17 +24,20 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import least_squares
 
-from hydrobiped.hydraulics.circuit import with_integrator
+from hydrobiped.hydraulics.circuit import NZ, with_integrator
+from hydrobiped.hydraulics.openloop import simulate
 from hydrobiped.ident.calibration import NUISANCES, apply_nuisances, profile_offsets
 from hydrobiped.ident.dataset import Dataset
 from hydrobiped.ident.effects import apply_effect, get_effect
 from hydrobiped.ident.noise_model import NoiseModel
 from hydrobiped.params import Model
-from hydrobiped.ident.replay import replay
+from hydrobiped.ident.replay import model_for_dataset, replay
+import hydrobiped.ident.shooting as shooting
+from hydrobiped.ident.shooting import restart_state, windows
 from hydrobiped.runlog import COLUMN, OFFSET_FIELDS
 
 __all__ = ["CHANNELS", "FitProblem", "Candidate", "fit", "score", "criterion", "judge", "cause_name", "resid_task",
-           "FINAL_TOL", "final_lsq"]
+           "FINAL_TOL", "final_lsq", "forecast", "white", "SHOOT"]
 
 # measured channel -> (trace attribute, factor to the file unit, noise floor)
 CHANNELS = {
@@ -53,6 +56,11 @@ FINAL_REFRESH = 3       # the same on the last horizon (0: forward differences e
 # start scans and shorter horizons (COARSE_CHEAP).  Every residual a step is
 # accepted on, every score and the criterion use the model's own integrator.
 # Accuracy against the explicit scheme: docs/diagnosis.md, Speed.
+# The held-out parts (validation: the criterion; test: the gain) are scored on
+# a forecast restarted from the measurements at the start of every window of
+# about shooting.WINDOW_S (multiple shooting, :mod:`hydrobiped.ident.shooting`);
+# False: one open-loop simulation of the whole record (the former criterion).
+SHOOT = True
 JAC_CHEAP = False       # measured: 22 % less CPU, but capped fits converge less (docs/diagnosis.md)
 COARSE_CHEAP = True
 
@@ -89,6 +97,9 @@ class Candidate:
     val_rss: float = float("nan")
     n_val: int = 0
     test_rss: float = float("nan")
+    train_white_rss: float = float("nan")   # training residual, whitened (leak equivalence)
+    n_train_white: int = 0
+    test_rmse_open: dict[str, float] = field(default_factory=dict)       # open loop, file units
     heldout_rmse: float = float("nan")      # validation, whitened noise units
     test_rmse_channels: dict[str, float] = field(default_factory=dict)   # file units
     none_alike: float = float("nan")        # `none` criterion at this fit's nuisances
@@ -132,6 +143,13 @@ class FitProblem:
         self.pidx = [j for j, c in enumerate(chans) if c in OFFSET_ATTR]
         self.nsim = 0
         self.cheap = False                    # simulate with the cheaper scheme
+        nt = self.meas.shape[0]
+        self.dt = dt = float(np.median(np.diff(ds.t)))
+        w = int(round(shooting.WINDOW_S / dt))
+        self.lookback = int(round(shooting.LOOKBACK_S / dt))
+        # windows of the held-out parts; never across the validation / test border
+        self.win_val = windows(n_train, n_val, w) if SHOOT else [(n_train, n_val)]
+        self.win_test = windows(n_val, nt, w) if SHOOT else [(n_val, nt)]
         self.set_horizon(n_train)
 
     def set_horizon(self, n: int) -> None:
@@ -357,29 +375,95 @@ def fill(prob: FitProblem, c: Candidate, res) -> Candidate:
     return c
 
 
+def forecast(prob: FitProblem, m: Model, offsets=None):
+    """The whole record simulated open loop from the start (``s_open``) and
+    the held-out parts restarted at every window from the measurements
+    (``s_shot``, :mod:`hydrobiped.ident.shooting`; the training part is the
+    open-loop one), file units with the model's calibrated offsets;
+    ``offsets``: the profiled pressure offsets (default: profiled over the
+    training part).  Returns ``(s_open, s_shot, offsets)``."""
+    prob.nsim += 1
+    tr = replay(prob.ds, m)
+    s = sim_columns(tr, prob.chans, m)
+    o = prob.offsets(s, prob.n_train) if offsets is None else np.asarray(offsets, float)
+    shot = s.copy()
+    if not SHOOT:
+        return s, shot, o
+    mds = model_for_dataset(m, prob.ds)
+    z_at = _observe(prob, mds, m, tr, s, o) if shooting.OBSERVE_S > 0 else None
+    res = prob.meas - s - o
+    u, t = prob.ds.inputs(), prob.ds.t
+    scale = [CHANNELS[c][1] for c in prob.chans]
+    for a, b in prob.win_val + prob.win_test:
+        if z_at is None:
+            z = restart_state(tr.data[a, :NZ], res, prob.chans, scale, a, prob.lookback,
+                              prob.dt)
+        else:
+            z = z_at[a]
+        tw = simulate(mds, t[a:b] - t[a], u[a:b], z)
+        shot[a:b] = sim_columns(tw, prob.chans, m)
+    return s, shot, o
+
+
+def _observe(prob: FitProblem, mds: Model, m: Model, tr, s, o) -> dict:
+    """The record simulated in chunks of ``shooting.OBSERVE_S``, each chunk
+    restarted from the end of the one before with the joint moved onto the
+    measurement (:func:`shooting.restart_state`, data before the chunk
+    only); returns the state at the start of every scored window."""
+    nt = prob.meas.shape[0]
+    starts = {a for a, _ in prob.win_val + prob.win_test}
+    step = max(1, int(round(shooting.OBSERVE_S / prob.dt)))
+    edges = sorted(set(range(0, nt, step)) | starts | {nt - 1})
+    u, t = prob.ds.inputs(), prob.ds.t
+    scale = [CHANNELS[c][1] for c in prob.chans]
+    obs = s.copy()
+    z, out = tr.data[0, :NZ].copy(), {}
+    for p, q in zip(edges[:-1], edges[1:]):
+        if p > 0:
+            z = restart_state(z, prob.meas - obs - o, prob.chans, scale, p, prob.lookback,
+                              prob.dt, shooting.OBSERVE_GAIN)
+        if p in starts:
+            out[p] = z.copy()
+        tw = simulate(mds, t[p:q + 1] - t[p], u[p:q + 1], z)
+        obs[p:q + 1] = sim_columns(tw, prob.chans, m)
+        z = tw.data[-1, :NZ].copy()
+    return out
+
+
+def _rms(d: np.ndarray, chans) -> dict[str, float]:
+    return {ch: float(np.sqrt(np.mean(d[:, j] ** 2))) for j, ch in enumerate(chans)}
+
+
 def score(prob: FitProblem, c: Candidate, x=None) -> Candidate:
-    """Simulate the whole record from the fit (offsets from the training
-    window); keep the training, validation and test residuals (normalised,
-    decimated) for the criterion and the test RMS per channel."""
+    """Simulate the record from the fit (offsets from the training window;
+    :func:`forecast`); keep the training residual (open loop), the
+    validation and test residuals (one per window of the restarted
+    forecast; normalised, decimated) for the criterion, and the test RMS per
+    channel (restarted; ``test_rmse_open``: open loop)."""
     x = c.x if x is None else x
     prob.cheap = False
-    s = prob.simulate(prob.model_at(c.effects, x), prob.ds)
-    o = prob.offsets(s, prob.n_train)
-    nt = prob.meas.shape[0]
+    s, shot, o = forecast(prob, prob.model_at(c.effects, x))
     c.r_train = prob.window(s, o, 0, prob.n_train)
-    c.r_val = prob.window(s, o, prob.n_train, prob.n_val)
-    c.r_test = prob.window(s, o, prob.n_val, nt)
-    d = s[prob.n_val:] + o - prob.meas[prob.n_val:]
-    c.test_rmse_channels = {ch: float(np.sqrt(np.mean(d[:, j] ** 2)))
-                            for j, ch in enumerate(prob.chans)}
+    c.r_val = [prob.window(shot, o, a, b) for a, b in prob.win_val]
+    c.r_test = [prob.window(shot, o, a, b) for a, b in prob.win_test]
+    c.test_rmse_channels = _rms(shot[prob.n_val:] + o - prob.meas[prob.n_val:], prob.chans)
+    c.test_rmse_open = _rms(s[prob.n_val:] + o - prob.meas[prob.n_val:], prob.chans)
     c.offsets = {prob.chans[j]: float(o[j]) for j in prob.pidx}
     return c
+
+
+def white(noise: NoiseModel, r) -> np.ndarray:
+    """Whitened residual: an array, or a list of windows whitened one by one
+    (the filter never runs across a restart) and stacked."""
+    if isinstance(r, np.ndarray):
+        return noise.whiten(r)
+    return np.concatenate([noise.whiten(w) for w in r if w.shape[0] > noise.order])
 
 
 def criterion(c: Candidate, noise: NoiseModel, r_val=None) -> float:
     """BIC of the whitened validation residual (``r_val``: another residual
     scored with this candidate's parameter count)."""
-    rv = noise.whiten(c.r_val if r_val is None else r_val)
+    rv = white(noise, c.r_val if r_val is None else r_val)
     rss, n = float(np.sum(rv * rv)), rv.size
     return n * math.log(max(rss, 1e-300) / n) + c.k * math.log(n)
 
@@ -388,8 +472,10 @@ def judge(c: Candidate, noise: NoiseModel, prob: FitProblem, inflation: float) -
     """Criterion, whitened validation and test RSS, offset and parameter
     uncertainties under the noise model (OLS sd times ``inflation``)."""
     c.criterion = criterion(c, noise)
-    rv, rt = noise.whiten(c.r_val), noise.whiten(c.r_test)
+    rv, rt = white(noise, c.r_val), white(noise, c.r_test)
     c.val_rss, c.n_val, c.test_rss = float(np.sum(rv * rv)), rv.size, float(np.sum(rt * rt))
+    rw = noise.whiten(c.r_train)
+    c.train_white_rss, c.n_train_white = float(np.sum(rw * rw)), rw.size
     c.heldout_rmse = math.sqrt(c.val_rss / c.n_val)
     c.none_alike = min([criterion(c, noise, r) for r in c.alike.get("none", [])]
                        or [float("nan")])

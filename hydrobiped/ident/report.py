@@ -69,13 +69,19 @@ def format_report(d) -> str:
     L = [f"scenario (from the valve commands): {d.scenario}; training until "
          f"t = {d.split_time:.2f} s, validation until {d.test_time:.2f} s, then test", ""]
     L += _residual_lines(d) + [""] + _ranking_lines(d) + [""] + _nuisance_lines(d) + [""]
-    L.append("4. gain on the test part (RMS, file units)")
+    L.append("4. gain on the test part (RMS, file units; the forecast restarted from the "
+             "measurements every window, as the criterion)")
     L.append(f"   {'channel':<16}{'nominal':>10}{'extended':>10}{'reduction':>11}")
     for c in d.channels:
         L.append(f"   {c:<16}{d.nominal_rmse[c]:>10.4g}{d.extended_rmse[c]:>10.4g}"
                  f"{100 * d.gain_channels[c]:>10.1f}%")
     L.append(f"   overall (noise-normalised): {100 * d.gain:.1f} % reduction against the "
              f"nominal model, {100 * d.effect_gain:.1f} % against calibrated 'none'")
+    ol = d.open_loop
+    if ol:
+        L.append(f"   simulated open loop from the record's start instead: {100 * ol['gain']:.1f} % "
+                 f"against the nominal model, {100 * ol['effect_gain']:.1f} % against "
+                 f"calibrated 'none'")
     L.append(f"   ({d.seconds:.1f} s, {d.workers} worker process(es))")
     return "\n".join(L)
 
