@@ -5,7 +5,8 @@ Runs ``diagnose`` on the cases of tests/test_diagnose_bench.py (data from the
 differently configured simulator: 4x finer sub-step, random rig constants,
 offsets, coloured noise; the fitter never sees the truth) and prints per case
 the named cause, the equivalent explanations, every true effect's main
-parameter error, K fitted / true, the test-part gains, the number of
+parameter error, K fitted / true, the test-part gains (restarted forecast,
+and open loop), the number of
 simulations and the CPU time (this process and its workers), then the count
 named right by the test's rule.  ``--json FILE`` keeps the rows.
 
@@ -65,6 +66,8 @@ def run_case(i: int, integrator: str = "explicit") -> dict:
             "right_name": d.cause in accepted_causes(sc, effects), "passes_test": ok,
             "errors": errs, "k_fit": d.best.scales.get("bulk_modulus", 1.0),
             "k_true": rig["bulk_modulus"], "gain": d.gain, "effect_gain": d.effect_gain,
+            "gain_open_loop": d.open_loop.get("gain"),
+            "effect_gain_open_loop": d.open_loop.get("effect_gain"),
             "simulations": sum(c.nfev for c in d.ranking), "cpu_s": cpu, "wall_s": wall,
             "ranking": [(c.effect, round(c.criterion, 1), round(c.train_rss, 1))
                         for c in d.ranking]}
@@ -84,7 +87,9 @@ def main() -> int:
         err = ", ".join(f"{k} {100 * v:+.1f}%" for k, v in r["errors"].items()) or "-"
         print(f"{r['case']}: named {r['named']} (equivalent {r['equivalent'] or '-'}); {err}; "
               f"K {r['k_fit']:.4f}/{r['k_true']:.4f}; gain {100 * r['gain']:.1f} % / "
-              f"{100 * r['effect_gain']:.1f} %; {'PASS' if r['passes_test'] else 'MISS'}; "
+              f"{100 * r['effect_gain']:.1f} % (open loop {100 * r['gain_open_loop']:.1f} % / "
+              f"{100 * r['effect_gain_open_loop']:.1f} %); "
+              f"{'PASS' if r['passes_test'] else 'MISS'}; "
               f"{r['cpu_s']:.1f} s CPU, {r['wall_s']:.1f} s wall, load "
               f"{os.getloadavg()[0]:.1f}", flush=True)
         print("   ranking: " + "; ".join(f"{e} {b} ({t})" for e, b, t in r["ranking"]),

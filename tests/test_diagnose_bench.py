@@ -12,8 +12,8 @@ level (0.01-0.03 MPa, 0.01-0.03 deg) coloured with a random correlation time
 plausible range (b_c uniform).  diagnose gets the nominal model and the data,
 nothing else.
 
-Cases: 20, both scenarios, none, singles and pairs; the two the method
-gets wrong are strict xfails with their measured numbers (``MISSES``).  Datasets are 6 s at
+Cases: 20, both scenarios, none, singles and pairs; the one the method
+gets wrong is a strict xfail with their measured numbers (``MISSES``).  Datasets are 6 s at
 1 kHz (valves-closed) and 5 s (bench-open-loop), shorter than the 12 s a user
 would record, to fit the test budget; the benchmark
 (scripts/diagnose_speed.py) uses 12 s.
@@ -21,9 +21,10 @@ would record, to fit the test budget; the benchmark
 Asserted: the named cause (with valves open, a leak may be named as the
 other leak when the true one is listed as equivalent), every true effect's
 main parameter within 30 %, and the gain on the test part (the last 20 %,
-never used for any choice): the calibrated model with the named effects
-cuts the nominal model's noise-normalised RMS by at least half and does
-better than the calibrated ``none``.
+never used for any choice; scored, like the criterion, on the forecast
+restarted every 0.5 s window, docs/diagnosis.md): the calibrated model with
+the named effects cuts the nominal model's noise-normalised RMS by at least
+half and does better than the calibrated ``none``.
 """
 
 from __future__ import annotations
@@ -59,23 +60,19 @@ CASES = [
 IDS = [f"{i:02d}-{sc}-{'+'.join(e) or 'none'}" for i, (sc, e) in enumerate(CASES)]
 
 # Misses, measured (deterministic; kept as strict xfail with the numbers).
-# Both are entrained air with valves open.  16 and 18 were misses of the
-# earlier pair search (the pair fit stalled, or the true pair was never
-# tried); the pair search of docs/diagnosis.md (the best single's fit as the
-# start with the added effect scanned, every other single, the leak swap)
-# names them right now.  scripts/diagnose_air_misses.py: 12 is named right
-# with the search at the oracle's optimum but a drifting long forecast; in
-# 19 the other leak's pair wins on the validation part by more than the
-# equivalence margin, so the true pair is not listed as equivalent.
+# 16 and 18 were misses of the earlier pair search; 19 (the true pair 84 of
+# validation BIC behind the other leak's pair, open loop) is named right
+# since the held-out parts are scored on the restarted forecast
+# (hydrobiped/ident/shooting.py; the other leak's pair, which fits training
+# alike, is listed as equivalent).  12 remains: named right, but the fitted
+# model's unmeasured poppet, floating at 0.10 mm where the data's is at
+# 0.17 mm at the last test window's start, seats about 40 ms early there.
 MISSES = {
-    "12-bench-open-loop-entrained_air": "named entrained_air, x0 -1.4 %, but the test-part "
-    "gain is 37.2 % against the nominal model and -36.0 % against calibrated none (K fitted "
-    "x0.926, true x0.937; the search's training optimum is the oracle's: the long open-loop "
-    "forecast drifts)",
-    "19-bench-open-loop-entrained_air+internal_leakage": "named entrained_air+pump_leakage "
-    "(the other leak, validation BIC 296.3, train RSS 45210.3); the true pair is fitted "
-    "(train RSS 45219.2) but its validation BIC 380.0 is 84 above the winner's, beyond the "
-    "equivalence margin of 10, so it is not listed as equivalent",
+    "12-bench-open-loop-entrained_air": "named entrained_air, x0 -1.4 %, K fitted x0.926 "
+    "(true x0.937), the search's training optimum is the oracle's; test-part gain 29.8 % "
+    "against the nominal model, 32.7 % against calibrated none, restarted forecast (open "
+    "loop: 37.2 % / -36.0 %): the fitted model's poppet (0.10 mm, the data's 0.17 mm at the "
+    "last window's start) seats about 40 ms early and the joint then errs by up to 4 deg",
 }
 PARAMS = [pytest.param(sc, e, id=i, marks=[pytest.mark.xfail(strict=True, reason=MISSES[i])]
                        if i in MISSES else []) for (sc, e), i in zip(CASES, IDS)]

@@ -375,26 +375,30 @@ def fill(prob: FitProblem, c: Candidate, res) -> Candidate:
     return c
 
 
-def forecast(prob: FitProblem, m: Model, offsets=None):
-    """The whole record simulated open loop from the start (``s_open``) and
-    the held-out parts restarted at every window from the measurements
+def forecast(prob: FitProblem, m: Model, offsets=None, validation_only: bool = False):
+    """The record simulated open loop from the start (``s_open``) and the
+    held-out parts restarted at every window from the observer's state
     (``s_shot``, :mod:`hydrobiped.ident.shooting`; the training part is the
     open-loop one), file units with the model's calibrated offsets;
     ``offsets``: the profiled pressure offsets (default: profiled over the
-    training part).  Returns ``(s_open, s_shot, offsets)``."""
+    training part).  ``validation_only``: only up to the end of the
+    validation part (the same values there: everything is causal).
+    Returns ``(s_open, s_shot, offsets)``."""
     prob.nsim += 1
-    tr = replay(prob.ds, m)
+    ds = prob.ds.slice(0, prob.n_val) if validation_only else prob.ds
+    tr = replay(ds, m)
     s = sim_columns(tr, prob.chans, m)
     o = prob.offsets(s, prob.n_train) if offsets is None else np.asarray(offsets, float)
     shot = s.copy()
     if not SHOOT:
         return s, shot, o
+    wins = prob.win_val if validation_only else prob.win_val + prob.win_test
     mds = model_for_dataset(m, prob.ds)
-    z_at = _observe(prob, mds, m, tr, s, o) if shooting.OBSERVE_S > 0 else None
-    res = prob.meas - s - o
+    z_at = _observe(prob, mds, m, tr, s, o, wins) if shooting.OBSERVE_S > 0 else None
+    res = prob.meas[:s.shape[0]] - s - o
     u, t = prob.ds.inputs(), prob.ds.t
     scale = [CHANNELS[c][1] for c in prob.chans]
-    for a, b in prob.win_val + prob.win_test:
+    for a, b in wins:
         if z_at is None:
             z = restart_state(tr.data[a, :NZ], res, prob.chans, scale, a, prob.lookback,
                               prob.dt)
@@ -405,28 +409,32 @@ def forecast(prob: FitProblem, m: Model, offsets=None):
     return s, shot, o
 
 
-def _observe(prob: FitProblem, mds: Model, m: Model, tr, s, o) -> dict:
-    """The record simulated in chunks of ``shooting.OBSERVE_S``, each chunk
-    restarted from the end of the one before with the joint moved onto the
-    measurement (:func:`shooting.restart_state`, data before the chunk
-    only); returns the state at the start of every scored window."""
-    nt = prob.meas.shape[0]
-    starts = {a for a, _ in prob.win_val + prob.win_test}
+def _observe(prob: FitProblem, mds: Model, m: Model, tr, s, o, wins) -> dict:
+    """The record simulated in chunks of ``shooting.OBSERVE_S`` up to the
+    last window's start, each chunk continuing from the end of the one
+    before with the joint moved onto the measurement
+    (:func:`shooting.restart_state`, data before the chunk only); returns
+    the state at the start of every window of ``wins``."""
+    starts = {a for a, _ in wins}
     step = max(1, int(round(shooting.OBSERVE_S / prob.dt)))
-    edges = sorted(set(range(0, nt, step)) | starts | {nt - 1})
+    edges = sorted(set(range(0, max(starts), step)) | starts)
     u, t = prob.ds.inputs(), prob.ds.t
     scale = [CHANNELS[c][1] for c in prob.chans]
     obs = s.copy()
+    meas = prob.meas[:s.shape[0]]
     z, out = tr.data[0, :NZ].copy(), {}
     for p, q in zip(edges[:-1], edges[1:]):
         if p > 0:
-            z = restart_state(z, prob.meas - obs - o, prob.chans, scale, p, prob.lookback,
+            z = restart_state(z, meas - obs - o, prob.chans, scale, p, prob.lookback,
                               prob.dt, shooting.OBSERVE_GAIN)
         if p in starts:
             out[p] = z.copy()
         tw = simulate(mds, t[p:q + 1] - t[p], u[p:q + 1], z)
         obs[p:q + 1] = sim_columns(tw, prob.chans, m)
         z = tw.data[-1, :NZ].copy()
+    p = edges[-1]
+    out[p] = restart_state(z, meas - obs - o, prob.chans, scale, p, prob.lookback, prob.dt,
+                           shooting.OBSERVE_GAIN) if p > 0 else z
     return out
 
 
@@ -434,21 +442,24 @@ def _rms(d: np.ndarray, chans) -> dict[str, float]:
     return {ch: float(np.sqrt(np.mean(d[:, j] ** 2))) for j, ch in enumerate(chans)}
 
 
-def score(prob: FitProblem, c: Candidate, x=None) -> Candidate:
+def score(prob: FitProblem, c: Candidate, x=None, validation_only: bool = False) -> Candidate:
     """Simulate the record from the fit (offsets from the training window;
     :func:`forecast`); keep the training residual (open loop), the
     validation and test residuals (one per window of the restarted
     forecast; normalised, decimated) for the criterion, and the test RMS per
-    channel (restarted; ``test_rmse_open``: open loop)."""
+    channel (restarted; ``test_rmse_open``: open loop).  ``validation_only``:
+    no test part (a nested candidate, scored for its criterion only)."""
     x = c.x if x is None else x
     prob.cheap = False
-    s, shot, o = forecast(prob, prob.model_at(c.effects, x))
+    s, shot, o = forecast(prob, prob.model_at(c.effects, x), None, validation_only)
     c.r_train = prob.window(s, o, 0, prob.n_train)
     c.r_val = [prob.window(shot, o, a, b) for a, b in prob.win_val]
+    c.offsets = {prob.chans[j]: float(o[j]) for j in prob.pidx}
+    if validation_only:
+        return c
     c.r_test = [prob.window(shot, o, a, b) for a, b in prob.win_test]
     c.test_rmse_channels = _rms(shot[prob.n_val:] + o - prob.meas[prob.n_val:], prob.chans)
     c.test_rmse_open = _rms(s[prob.n_val:] + o - prob.meas[prob.n_val:], prob.chans)
-    c.offsets = {prob.chans[j]: float(o[j]) for j in prob.pidx}
     return c
 
 

@@ -100,7 +100,7 @@ def _alike(prob: FitProblem, c: Candidate, sub: tuple[str, ...]) -> None:
         i += k
     x = np.concatenate([c.x[:na]] + [parts[n] for n in sub])
     cs = Candidate(sub, k=len(x) + len(prob.pidx))
-    score(prob, cs, x)
+    score(prob, cs, x, validation_only=True)
     key = sub[0] if sub else "none"
     c.alike.setdefault(key, []).append(cs.r_val)
     c.alike_k[key] = cs.k
