@@ -92,7 +92,8 @@ def _report(scenario, effect, vals, ks, d, moved):
     print(f"\n[{scenario} / {effect}] true {vals} K x{ks}: cause {d.cause} {est} "
           f"K x{d.best.bulk_scale:.4f}, equivalent {[c.effect for c in d.equivalent]}, "
           f"gain {100 * d.gain:.1f} %, moved {moved}: "
-          + ", ".join(f"{c} {100 * d.gain_channels[c]:.1f} %" for c in moved)
+          + ", ".join(f"{c} {100 * d.gain_channels[c]:.1f} % (open loop "
+                      f"{100 * d.open_loop['gain_channels'][c]:.1f} %)" for c in moved)
           + f" ({d.seconds:.1f} s)")
 
 
@@ -118,8 +119,15 @@ def test_hidden_effect_is_found(scenario, effect):
     primary = get_effect(effect).primary.name
     assert abs(found[primary] / vals[primary] - 1.0) <= TOL, (found, vals)
     assert moved, "the effect moves no channel beyond the noise: case not meaningful"
+    assert d.gain >= MIN_GAIN, d.gain        # overall, the restarted forecast
+    # `moved` is an open-loop property (the truth with and without the effect,
+    # simulated from the start), so each moved channel's gain is the open-loop
+    # one; the restarted forecast takes a drifting channel's error out of the
+    # nominal and the extended model alike (bench-open-loop friction: p_b 18.5 %
+    # restarted; docs/diagnosis.md)
     for c in moved:
-        assert d.gain_channels[c] >= MIN_GAIN, (c, d.gain_channels)
+        assert d.open_loop["gain_channels"][c] >= MIN_GAIN, (c, d.open_loop["gain_channels"],
+                                                             d.gain_channels)
 
 
 @pytest.mark.slow

@@ -363,8 +363,9 @@ def _test_gains(prob: FitProblem, m0: Model, ext: Model, c0: Candidate, sim_nom,
         rms[key] = [{c: float(np.sqrt(np.mean((s[n:, j] - prob.meas[n:, j]) ** 2)))
                      for j, c in enumerate(prob.chans)} for s in (a, b)]
     gain, gain_ch, effect_gain = _gains(prob, *rms["restarted"], c0.test_rmse_channels)
-    g_open, _, eg_open = _gains(prob, *rms["open"], c0.test_rmse_open)
-    open_loop = {"gain": g_open, "effect_gain": eg_open, "nominal_rmse": rms["open"][0],
+    g_open, gch_open, eg_open = _gains(prob, *rms["open"], c0.test_rmse_open)
+    open_loop = {"gain": g_open, "effect_gain": eg_open, "gain_channels": gch_open,
+                 "nominal_rmse": rms["open"][0],
                  "extended_rmse": rms["open"][1], "restarted": rms["restarted"]}
     return gain, gain_ch, effect_gain, open_loop
 
