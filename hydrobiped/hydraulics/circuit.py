@@ -57,7 +57,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from hydrobiped.hydraulics.laws import P_ATM, bulk_modulus_eff, orifice_dflow, orifice_flow, relief_flow
+from hydrobiped.hydraulics.laws import (P_ATM, bulk_modulus_eff, orifice_dflow, orifice_flow_k,
+                                        relief_flow)
 from hydrobiped.hydraulics.linkage import geometry_array, kinematics
 from hydrobiped.params import Model
 
@@ -253,18 +254,25 @@ def cylinder_force(P, x, v, pc, pr):
 def _derivs(P, g, pa, pb, pc, pr, y, n, th, om, ua, ub, mode, fl):
     """Pressure and joint derivatives; fills the 13 flows (``ACC_PUMP`` ..
     ``ACC_ROD_SWEPT``) into ``fl``."""
-    rho, dpcr = P[K_OIL_DENSITY], P[K_VALVE_DP_CRITICAL]
     x, dxdth, _, _, _, _, _ = kinematics(g, th)
+    return _derivs_at(P, x, dxdth, pa, pb, pc, pr, y, n, th, om, ua, ub, mode, fl)
+
+
+@njit(cache=True, inline="always")
+def _derivs_at(P, x, dxdth, pa, pb, pc, pr, y, n, th, om, ua, ub, mode, fl):
+    """:func:`_derivs` with the four-bar's ``x``, ``dx/dtheta`` at ``th`` given."""
+    dpcr = P[K_VALVE_DP_CRITICAL]
+    krho, dpcr2 = math.sqrt(2.0 / P[K_OIL_DENSITY]), dpcr * dpcr
     v = dxdth * om
     qp = P[K_PUMP_DISPLACEMENT] * n / 60.0
     qpl = P[K_PUMP_LEAKAGE] * (pa - pb)
     qrva = relief_flow(pa, P[K_RELIEF_SET], P[K_RELIEF_OVERRIDE])
     qrvb = relief_flow(pb, P[K_RELIEF_SET], P[K_RELIEF_OVERRIDE])
     lx = P[K_POPPET_STROKE]
-    qta = orifice_flow(P[K_POPPET_CD] * pfcv_area(P, y), pa, rho, dpcr)
-    qtb = orifice_flow(P[K_POPPET_CD] * pfcv_area(P, lx - y), pb, rho, dpcr)
-    q1a = orifice_flow(ua * P[K_VALVE_CD_AREA], pa - pr, rho, dpcr)
-    q1b = orifice_flow(ub * P[K_VALVE_CD_AREA], pb - pc, rho, dpcr)
+    qta = orifice_flow_k(P[K_POPPET_CD] * pfcv_area(P, y), pa, krho, dpcr2)
+    qtb = orifice_flow_k(P[K_POPPET_CD] * pfcv_area(P, lx - y), pb, krho, dpcr2)
+    q1a = orifice_flow_k(ua * P[K_VALVE_CD_AREA], pa - pr, krho, dpcr2)
+    q1b = orifice_flow_k(ub * P[K_VALVE_CD_AREA], pb - pc, krho, dpcr2)
     qv1 = relief_flow(pc, P[K_VARIABLE_RELIEF_SET], P[K_VARIABLE_RELIEF_OVERRIDE])
     qv2 = relief_flow(pr, P[K_VARIABLE_RELIEF_SET], P[K_VARIABLE_RELIEF_OVERRIDE])
     qil = P[K_INTERNAL_LEAKAGE] * (pc - pr)
@@ -360,25 +368,28 @@ def _chamber_volumes(P, x):
 
 
 @njit(cache=True, inline="always")
-def _heun(P, g, pa, pb, pc, pr, y, n0, n1, th, om, ua0, ub0, ua1, ub1, h, mode, fl1, fl2):
+def _heun(P, g, pa, pb, pc, pr, y, n0, n1, th, om, xa, dxa, ua0, ub0, ua1, ub1, h, mode, fl1,
+          fl2):
     """Heun's method (explicit trapezoid) for pressures and joint over one
-    sub-step; the stage-1 pressures are held on the floor.  Fills the flows
-    at both stages; returns the new (pa, pb, pc, pr, theta, omega) and x at
-    the start."""
+    sub-step from the four-bar's ``xa``, ``dxa`` (x, dx/dtheta at ``th``);
+    the stage-1 pressures are held on the floor.  Fills the flows at both
+    stages; returns the new (pa, pb, pc, pr, theta, omega) and the four-bar
+    at the second stage's angle ``th + h om`` (x, dx/dtheta)."""
     floor = P[K_PRESSURE_FLOOR]
-    dpa1, dpb1, dpc1, dpr1, dom1, xa = _derivs(P, g, pa, pb, pc, pr, y, n0, th, om,
-                                               ua0, ub0, mode, fl1)
+    dpa1, dpb1, dpc1, dpr1, dom1, _ = _derivs_at(P, xa, dxa, pa, pb, pc, pr, y, n0, th, om,
+                                                 ua0, ub0, mode, fl1)
     pa_s = max(pa + h * dpa1, floor)
     pb_s = max(pb + h * dpb1, floor)
     pc_s = max(pc + h * dpc1, floor)
     pr_s = max(pr + h * dpr1, floor)
     th_s = th + h * om
     om_s = om + h * dom1
-    dpa2, dpb2, dpc2, dpr2, dom2, _ = _derivs(P, g, pa_s, pb_s, pc_s, pr_s, y, n1,
-                                              th_s, om_s, ua1, ub1, mode, fl2)
+    xs, dxs, _, _, _, _, _ = kinematics(g, th_s)
+    dpa2, dpb2, dpc2, dpr2, dom2, _ = _derivs_at(P, xs, dxs, pa_s, pb_s, pc_s, pr_s, y, n1,
+                                                 th_s, om_s, ua1, ub1, mode, fl2)
     return (pa + 0.5 * h * (dpa1 + dpa2), pb + 0.5 * h * (dpb1 + dpb2),
             pc + 0.5 * h * (dpc1 + dpc2), pr + 0.5 * h * (dpr1 + dpr2),
-            th + 0.5 * h * (om + om_s), om + 0.5 * h * (dom1 + dom2), xa)
+            th + 0.5 * h * (om + om_s), om + 0.5 * h * (dom1 + dom2), xs, dxs)
 
 
 @njit(cache=True, inline="always")
@@ -429,7 +440,10 @@ def _advance_explicit(z, u0, u1, P, g, dt, max_h, mode, acc):
     nlim, taum = P[K_PUMP_SPEED_LIMIT], P[K_MOTOR_LAG]
     pa, pb, pc, pr = z[Z_PA], z[Z_PB], z[Z_PC], z[Z_PR]
     y, yd, n, th, om = z[Z_Y], z[Z_YD], z[Z_N], z[Z_TH], z[Z_OM]
+    xa = dxa = 0.0
     for i in range(nsub):
+        if i == 0 or mode == MECH_BENCH:
+            xa, dxa, _, _, _, _, _ = kinematics(g, th)
         s0 = i / nsub
         s1 = (i + 1) / nsub
         n0, n1 = _pump_speed(n, u0, u1, s0, s1, h, nlim, taum)
@@ -437,8 +451,9 @@ def _advance_explicit(z, u0, u1, P, g, dt, max_h, mode, acc):
         ub0 = _input_at(u0, u1, 2, s0, 0.0, 1.0)
         ua1 = _input_at(u0, u1, 1, s1, 0.0, 1.0)
         ub1 = _input_at(u0, u1, 2, s1, 0.0, 1.0)
-        npa, npb, npc, npr, th_new, om_new, xa = _heun(P, g, pa, pb, pc, pr, y, n0, n1, th, om,
-                                                       ua0, ub0, ua1, ub1, h, mode, fl1, fl2)
+        npa, npb, npc, npr, th_new, om_new, xs, dxs = _heun(P, g, pa, pb, pc, pr, y, n0, n1, th,
+                                                            om, xa, dxa, ua0, ub0, ua1, ub1, h,
+                                                            mode, fl1, fl2)
         for k in range(NFLOW):
             acc[k] += 0.5 * h * (fl1[k] + fl2[k])
         npa, npb, npc, npr = _node_books(P, acc, pa, pb, pc, pr, npa, npb, npc, npr, xa)
@@ -449,7 +464,10 @@ def _advance_explicit(z, u0, u1, P, g, dt, max_h, mode, acc):
         if mode == MECH_BENCH:
             th, om = th_new, om_new
         else:
+            # prescribed: the new angle is the second stage's, th + h om, so
+            # its four-bar is the one _heun evaluated (the same arithmetic)
             th = th + h * om
+            xa, dxa = xs, dxs
     z[Z_PA], z[Z_PB], z[Z_PC], z[Z_PR] = pa, pb, pc, pr
     z[Z_Y], z[Z_YD], z[Z_N], z[Z_TH], z[Z_OM] = y, yd, n, th, om
     return nsub

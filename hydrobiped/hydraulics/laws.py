@@ -10,7 +10,7 @@ import math
 
 from numba import njit
 
-__all__ = ["orifice_flow", "orifice_dflow", "relief_flow", "bulk_modulus_eff",
+__all__ = ["orifice_flow", "orifice_flow_k", "orifice_dflow", "relief_flow", "bulk_modulus_eff",
            "P_ATM"]
 
 P_ATM = 101300.0  # Pa, entrained air (docs/model.md, Effect catalogue)
@@ -22,7 +22,15 @@ def orifice_flow(cda, dp, rho, dp_cr):
 
     Q = CdA * sqrt(2/rho) * dp / (dp^2 + dp_cr^2)^(1/4)
     """
-    return cda * math.sqrt(2.0 / rho) * dp / math.sqrt(math.sqrt(dp * dp + dp_cr * dp_cr))
+    return orifice_flow_k(cda, dp, math.sqrt(2.0 / rho), dp_cr * dp_cr)
+
+
+@njit(cache=True, inline="always")
+def orifice_flow_k(cda, dp, k_rho, dp_cr2):
+    """:func:`orifice_flow` with its constants given, ``k_rho = sqrt(2/rho)``
+    and ``dp_cr2 = dp_cr^2`` (the same arithmetic; a kernel that evaluates
+    many orifices computes them once)."""
+    return cda * k_rho * dp / math.sqrt(math.sqrt(dp * dp + dp_cr2))
 
 
 @njit(cache=True)

@@ -181,3 +181,20 @@ def step_joints(qpos, qvel, ctrl, t, JI, JF, DEM, Z, U, ACC, P, G, CP, CS, CG, P
                          P, G, CP, CS, CG, PP, SQ, NB, NI, OUT, LOG, row)
         ctrl[JI[j, I_ACT]] = tau / JF[j, F_GEAR]
     return 0
+
+
+@njit(cache=True)
+def step_joints_fed(qpos, qvel, ctrl, t, demand, JI, JF, DEM, Z, U, ACC, P, G, CP, CS, CG, PP,
+                    SQ, NB, NI, OUT, LOG, row, AVAIL, need):
+    """:func:`step_joints` with the demands ``demand`` (copied into ``DEM``)
+    and the noise buffer's check in the same call (a caller stepping every
+    physics step saves the Python work): returns -1, stepping nothing, when
+    a joint has fewer than ``need`` normals left (``AVAIL[j] - NI[j]``; the
+    caller refills and calls again; ``need = 0``: noise-free joints), else
+    what :func:`step_joints` returns."""
+    for j in range(JI.shape[0]):
+        if AVAIL[j] - NI[j] < need:
+            return -1
+    DEM[:, :] = demand
+    return step_joints(qpos, qvel, ctrl, t, JI, JF, DEM, Z, U, ACC, P, G, CP, CS, CG, PP, SQ, NB,
+                       NI, OUT, LOG, row)

@@ -137,10 +137,16 @@ def pelvis_roll_pitch(q) -> tuple[float, float]:
     """wxyz -> roll, pitch (rad), ZYX convention: Python floats and numpy's
     own arctan2 / arcsin (numpy's vectorised transcendental functions differ
     from libm's, which compiled code would call, in the last bit)."""
-    w, x, y, z = float(q[0]), float(q[1]), float(q[2]), float(q[3])
-    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = np.arcsin(min(max(2 * (w * y - z * x), -1.0), 1.0))
+    return _roll_pitch(float(q[0]), float(q[1]), float(q[2]), float(q[3]))
+
+
+def _roll_pitch(w: float, x: float, y: float, z: float) -> tuple[float, float]:
+    roll = _arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = _arcsin(min(max(2 * (w * y - z * x), -1.0), 1.0))
     return float(roll), float(pitch)
+
+
+_arctan2, _arcsin = np.arctan2, np.arcsin
 
 
 @njit(cache=True)
@@ -251,11 +257,11 @@ class Balance:
         con = d.contact
         if nc > self.fn.size:
             self.fn = np.zeros(2 * nc)
-        qpos = self.qpos
-        roll, pitch = pelvis_roll_pitch(qpos[3:7])
-        balance_step(k, roll, pitch, qpos, self.qvel, self.ctrl, self.site_xpos, self.com,
-                     self.comv, nc, con.efc_address, con.geom, con.pos, d.efc_force,
-                     self.geom_side, self.GV, self.SV, self.IV, self.fn, *self.R)
+            self._tail = (self.geom_side, self.GV, self.SV, self.IV, self.fn, *self.R)
+        w, x, y, z = self._quat.tolist()
+        roll, pitch = _roll_pitch(w, x, y, z)
+        balance_step(k, roll, pitch, *self._state, nc, con.efc_address, con.geom, con.pos,
+                     d.efc_force, *self._tail)
 
     def bind(self, d, pelvis_id: int) -> None:
         """Step with ``d``: its state views (stable across ``mj_step``) and
@@ -263,3 +269,7 @@ class Balance:
         self.qpos, self.qvel, self.ctrl, self.site_xpos = d.qpos, d.qvel, d.ctrl, d.site_xpos
         self.com = d.subtree_com[pelvis_id]
         self.comv = d.subtree_linvel[pelvis_id]
+        # the per-step call's arguments, bound once
+        self._quat = self.qpos[3:7]
+        self._state = (self.qpos, self.qvel, self.ctrl, self.site_xpos, self.com, self.comv)
+        self._tail = (self.geom_side, self.GV, self.SV, self.IV, self.fn, *self.R)

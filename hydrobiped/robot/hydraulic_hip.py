@@ -42,7 +42,7 @@ import numpy as np
 
 from hydrobiped.joints.attach import Attachment
 from hydrobiped.control.controllers import load_controller_params
-from hydrobiped.joints.kernel import F_SUB_DT, LOG_COLUMNS, in_range, step_joint, step_joints
+from hydrobiped.joints.kernel import F_SUB_DT, LOG_COLUMNS, in_range, step_joint, step_joints_fed
 from hydrobiped.joints.spec import HydraulicJoint, resolve
 from hydrobiped.hydraulics.linkage import kinematics
 from hydrobiped.params import Model, load_model, models_dir
@@ -139,6 +139,7 @@ class HydraulicHips:
             self.att.reset()
             self.att.DEM[:] = 0.0
         self.k = {side: 0 for side in self.SIDES}
+        self._fed = None       # step()'s bound arguments (rebuilt on first use)
 
     def _bound(self) -> Attachment:
         if self.att is None:
@@ -178,19 +179,32 @@ class HydraulicHips:
         """One physics step of both hips at once from ``d``'s state, torques
         written to ``d.ctrl``; ``demand`` (2, 4): per hip angle, rate,
         acceleration, torque feed-forward.  The same arithmetic as two
-        :meth:`torque` calls."""
+        :meth:`torque` calls (one compiled call, :func:`step_joints_fed`,
+        with the arguments bound once per run)."""
         att = self.att
         k = self.k["left"]
-        self._room(k)
         self.k["left"] = self.k["right"] = k + 1
-        if att._noisy:
+        fed = self._fed
+        if (fed is None or fed[0] is not d or k >= att.LOG.shape[1]
+                or fed[2][16] is not att.LOG):
+            fed = self._bind_step(d, k)
+        bad = step_joints_fed(*fed[1], t, demand, *fed[2], k, *fed[3])
+        if bad < 0:
             att._refill_noise()
-        att.DEM[:] = demand
-        bad = step_joints(d.qpos, d.qvel, d.ctrl, t, att.JI, att.JF, att.DEM, att.Z, att.U,
-                          att.ACC, att.P, att.G, att.CP, att.CS, att.CG, att.PP, att.SQ, att.NB,
-                          att.NI, att.OUT, att.LOG, k)
+            bad = step_joints_fed(*fed[1], t, demand, *fed[2], k, *fed[3])
         if bad:
             raise att._range_error(bad - 1, d, t)
+
+    def _bind_step(self, d: mujoco.MjData, k: int):
+        """``step()``'s arguments: ``d``'s state views (stable across
+        ``mj_step``) and the attachment's arrays (the log grown to row k)."""
+        self._room(k)
+        att = self.att
+        self._fed = (d, (d.qpos, d.qvel, d.ctrl),
+                     (att.JI, att.JF, att.DEM, att.Z, att.U, att.ACC, att.P, att.G, att.CP,
+                      att.CS, att.CG, att.PP, att.SQ, att.NB, att.NI, att.OUT, att.LOG),
+                     (att._avail, att._need if att._noisy else 0))
+        return self._fed
 
     def _room(self, k: int) -> None:
         att = self.att
