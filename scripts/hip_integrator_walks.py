@@ -8,6 +8,7 @@ Walk sets (every walk 1 ms MuJoCo steps, the shipped gait and gains):
   2 and 3 steps, improved 2 steps (0.25 m, end 4 s); {proposed, improved,
   baseline} x seeds 0-2, 20 steps at 0.25 m; proposed and improved 20 steps
   at 0.15 and 0.30 m (seed 0).  Hip sensor seed 0, the walk's seed as listed.
+* ``pooled`` (when both run): every distinct walk of the two once (54).
 * ``matrix45``: the walk matrix ``hydrobiped/studies/walk_robustness.toml``
   (every controller x seeds 0-4 x 0.15 / 0.25 / 0.30 m, 20 steps), run
   sample by sample through the sweep's own runner
@@ -75,7 +76,7 @@ def run_lead16(model) -> list[dict]:
         gains = balance_gains_for(hip, rp.balance)
         g = dataclasses.replace(rp.gait, steps=steps, end_time=end, step_length=L)
         r = run_walk(params=g, hip_actuator=hip, gains=gains, seed=seed)
-        rows.append(_row(f"{ctrl[:4]}{steps}/{L}/{seed}", r.fell, r.fall_time_s,
+        rows.append(_row(f"{ctrl[:4]}/{steps}/{L}/s{seed}/h0", r.fell, r.fall_time_s,
                          max(r.hip_pitch_max_err_deg.values())))
     return rows
 
@@ -91,13 +92,25 @@ def run_matrix45(model) -> list[dict]:
     for s in expand(study):
         out = run_sample(study, s)
         inp = s.inputs
-        name = f"{inp['controller'][:4]}/{inp.get('gait.step_length')}/{inp['seed']}"
+        name = (f"{inp['controller'][:4]}/{study.steps}/{inp['params']['gait.step_length']}"
+                f"/s{inp['seed']}/h{inp['seed']}")
         ft = out["fall_time_s"]
         rows.append(_row(name, out["fell"], None if ft != ft else ft, out["max_err_deg"]))
     return rows
 
 
 SETS = {"lead16": run_lead16, "matrix45": run_matrix45}
+
+
+def pooled(every: dict) -> dict:
+    """Every distinct walk of the sets once (a walk is named by controller,
+    steps, step length, walk seed and hip sensor seed; the sets share seven)."""
+    out = {}
+    for rows in every.values():
+        for c, r in rows.items():
+            seen = {x["walk"] for x in out.setdefault(c, [])}
+            out[c].extend(x for x in r if x["walk"] not in seen)
+    return out
 
 
 def rows_for(set_name: str, choice: str, cache: Path | None) -> list[dict]:
@@ -165,11 +178,11 @@ def show(set_name: str, table: dict, rows: dict, ref: str) -> None:
         print(f"| `{c}` | {e['falls']} of {e['walks']} | {cmp('shipped')} | {cmp('ref')} | {ers} |")
     names = [r["walk"] for r in next(iter(rows.values()))]
     print("\nper walk (F: fell at t s, else the hip max error in deg):")
-    print("walk".ljust(16) + "".join(c.ljust(14) for c in rows))
+    print("walk".ljust(22) + "".join(c.ljust(14) for c in rows))
     for i, w in enumerate(names):
-        cells = [(f"F{r[i]['fall_time_s']:.1f}" if r[i]["fell"] else f"{r[i]['hip_max_err_deg']:.2f}")
-                 for r in rows.values()]
-        print(w.ljust(16) + "".join(x.ljust(14) for x in cells))
+        cells = [(f"F{r[i]['fall_time_s']:.1f}" if r[i]["fell"]
+                  else f"{r[i]['hip_max_err_deg']:.2f}") for r in rows.values()]
+        print(w.ljust(22) + "".join(x.ljust(14) for x in cells))
 
 
 def main() -> int:
@@ -189,8 +202,10 @@ def main() -> int:
     if a.cache:
         a.cache.mkdir(parents=True, exist_ok=True)
     result = {"loadavg_before": [round(x, 2) for x in os.getloadavg()], "sets": {}}
-    for s in a.set:
-        rows = {c: rows_for(s, c, a.cache) for c in a.choices}
+    every = {s: {c: rows_for(s, c, a.cache) for c in a.choices} for s in a.set}
+    if len(a.set) > 1:
+        every["pooled"] = pooled(every)
+    for s, rows in every.items():
         table = compare(rows, a.reference)
         result["sets"][s] = {"table": table, "rows": rows}
         if not a.json:
