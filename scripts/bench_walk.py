@@ -9,6 +9,11 @@ Measured in one run, medians of ``--repeats``:
   cost ratio of the hydraulic actuation, target <= 2.0);
 * baseline: plain ``mj_step`` of the same MJCF with no control (us/step).
 
+Each figure also as the process's CPU time (``"cpu"`` in the JSON:
+``time.process_time``, the loop's from the first progress call, which comes
+as the loop starts): on the shared machine the wall clock also counts the
+time other processes hold the core, the CPU time much less so.
+
     python scripts/bench_walk.py [--steps 20] [--repeats 3] [--controller proposed]
                                  [--hip-integrators explicit:40 implicit:1 ...] [--json]
 
@@ -50,12 +55,20 @@ def one_walk(a, kind: str, hip_model) -> dict:
         hip = HydraulicHips(a.controller)
     else:
         hip = HydraulicHips(a.controller, model=with_hip_integrator(hip_model, kind))
+    cpu_at_start = []
+
+    def progress(f):            # called first as the loop starts: the planning's CPU time
+        if not cpu_at_start:
+            cpu_at_start.append(time.process_time())
+    c0 = time.process_time()
     t0 = time.perf_counter()
-    res = walk.run_walk(steps=a.steps, hip_actuator=hip)
+    res = walk.run_walk(steps=a.steps, hip_actuator=hip, progress=progress)
     wall = time.perf_counter() - t0
+    cpu = time.process_time() - c0
     loop = res.wall_time_s - res.plan_time_s     # wall_time_s includes planning
     return {"wall": wall, "loop_per_step": loop / res.time.size, "plan": res.plan_time_s,
-            "sim": res.sim_time_s, "fell": res.fell,
+            "sim": res.sim_time_s, "fell": res.fell, "cpu": cpu,
+            "cpu_loop_per_step": (c0 + cpu - cpu_at_start[0]) / res.time.size,
             "hip_max_err": max(res.hip_pitch_max_err_deg.values())}
 
 
@@ -86,10 +99,11 @@ def main():
 
     def plain():
         mujoco.mj_resetData(m, d)
+        c0 = time.process_time()
         t0 = time.perf_counter()
         for _ in range(n_mj):
             mujoco.mj_step(m, d)
-        return (time.perf_counter() - t0) / n_mj
+        return (time.perf_counter() - t0) / n_mj, (time.process_time() - c0) / n_mj
 
     load0 = [round(x, 2) for x in os.getloadavg()]
     kinds = ["servo", "hydraulic", *a.hip_integrators]
@@ -116,6 +130,11 @@ def main():
                       "over_default_hips": (med(c, "loop_per_step")
                                             / med("hydraulic", "loop_per_step")),
                       "realtime_factor": med(c, "sim") / med(c, "wall"),
+                      "cpu_loop_us_per_step": med(c, "cpu_loop_per_step") * 1e6,
+                      "cpu_over_servo": (med(c, "cpu_loop_per_step")
+                                         / med("servo", "cpu_loop_per_step")),
+                      "cpu_over_default_hips": (med(c, "cpu_loop_per_step")
+                                                / med("hydraulic", "cpu_loop_per_step")),
                       "fell": any(x["fell"] for x in rows[c]),
                       "hip_max_err_deg": rows[c][0]["hip_max_err"]}
                   for c in a.hip_integrators}
@@ -123,7 +142,14 @@ def main():
         print(json.dumps({
             "steps": a.steps, "controller": a.controller, "repeats": a.repeats,
             "loadavg_before": load0, "loadavg_after": [round(x, 2) for x in os.getloadavg()],
-            "mj_step_us": statistics.median(mj) * 1e6,
+            "mj_step_us": statistics.median(x[0] for x in mj) * 1e6,
+            "cpu": {"mj_step_us": statistics.median(x[1] for x in mj) * 1e6,
+                    "realtime_factor": med("hydraulic", "sim") / med("hydraulic", "cpu"),
+                    "servo_realtime_factor": med("servo", "sim") / med("servo", "cpu"),
+                    "hydraulic_loop_us_per_step": med("hydraulic", "cpu_loop_per_step") * 1e6,
+                    "servo_loop_us_per_step": med("servo", "cpu_loop_per_step") * 1e6,
+                    "hydraulic_over_servo": (med("hydraulic", "cpu_loop_per_step")
+                                             / med("servo", "cpu_loop_per_step"))},
             "realtime_factor": med("hydraulic", "sim") / med("hydraulic", "wall"),
             "servo_realtime_factor": med("servo", "sim") / med("servo", "wall"),
             "hydraulic_over_servo": ratio,
@@ -142,7 +168,9 @@ def show(a, rows, med, mj, ratio, per_choice, load0) -> None:
     """The table (medians ``med[kind][field]``)."""
     print(f"walk, {a.steps} steps, hydraulic controller {a.controller}; medians of "
           f"{a.repeats} (wall clock)")
-    print(f"  plain mj_step of the robot (no control):      {statistics.median(mj) * 1e6:7.1f} us/step")
+    print(f"  plain mj_step of the robot (no control):      "
+          f"{statistics.median(x[0] for x in mj) * 1e6:7.1f} us/step (CPU "
+          f"{statistics.median(x[1] for x in mj) * 1e6:.1f})")
     for kind in ("servo", "hydraulic"):
         print(f"  {kind:<9} loop {med[kind]['loop_per_step'] * 1e6:7.1f} us/step, "
               f"planning {med[kind]['plan']:5.2f} s, whole walk "
@@ -150,11 +178,16 @@ def show(a, rows, med, mj, ratio, per_choice, load0) -> None:
               f"{'  (FELL)' if any(x['fell'] for x in rows[kind]) else ''}")
     print(f"  hydraulic / servo wall time per step:         "
           f"{ratio:7.2f}")
+    cpu = {k: statistics.median(x["cpu_loop_per_step"] for x in rows[k]) for k in rows}
+    print(f"  CPU time per step (process_time): servo {cpu['servo'] * 1e6:.1f}, hydraulic "
+          f"{cpu['hydraulic'] * 1e6:.1f} us, ratio {cpu['hydraulic'] / cpu['servo']:.2f}")
     print(f"  load average before {load0}, after {[round(x, 2) for x in os.getloadavg()]}")
     for c, v in per_choice.items():
         print(f"  hips {c:<14} loop {v['loop_us_per_step']:7.1f} us/step, / servo "
               f"{v['over_servo']:5.2f}, / default hips {v['over_default_hips']:5.2f}, whole "
-              f"walk {v['realtime_factor']:5.2f}x real time, hip max error "
+              f"walk {v['realtime_factor']:5.2f}x real time, CPU / servo "
+              f"{v['cpu_over_servo']:5.2f}, / default {v['cpu_over_default_hips']:5.2f}, "
+              f"hip max error "
               f"{v['hip_max_err_deg']:.2f} deg{'  (FELL)' if v['fell'] else ''}")
 
 
