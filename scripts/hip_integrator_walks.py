@@ -22,7 +22,9 @@ per choice: falls; walks whose outcome (fell or not) differs from the
 shipped ``explicit:40``'s and from the finest reference's (``explicit:400``
 when run); McNemar's exact test (two-sided binomial test on the discordant
 pairs: the walks are the same, only the integrator differs) of the fall
-counts against ``explicit:40`` and against the reference; and for walks that
+counts against ``explicit:40`` and against the reference; the same test on
+missing the reference's outcome (walks this choice gets wrong and
+``explicit:40`` right, and the reverse); and for walks that
 both the choice and the reference complete, the median and the largest
 |difference| of hip max error against the reference.
 
@@ -152,6 +154,16 @@ def compare(rows: dict[str, list[dict]], ref: str) -> dict:
                 fa, fb, p = mcnemar(r, rows[base])
                 e[f"vs_{tag}"] = {"only_this_falls": fa, "only_other_falls": fb,
                                   "outcome_changes": fa + fb, "mcnemar_p": p}
+        if ref in rows and c not in (ref, SHIPPED) and SHIPPED in rows:
+            # paired: does this choice miss the reference's outcome more often than
+            # the shipped scheme does (walks only this / only explicit:40 misses)?
+            miss = [x["fell"] != y["fell"] for x, y in zip(r, rows[ref])]
+            miss0 = [x["fell"] != y["fell"] for x, y in zip(rows[SHIPPED], rows[ref])]
+            a_, b_ = (sum(m and not m0 for m, m0 in zip(miss, miss0)),
+                      sum(m0 and not m for m, m0 in zip(miss, miss0)))
+            e["misses_ref_vs_shipped"] = {"only_this": a_, "only_shipped": b_,
+                                          "mcnemar_p": binomtest(a_, a_ + b_, 0.5).pvalue
+                                          if a_ + b_ else 1.0}
         if ref in rows and ref != c:
             med, mx, n = err_diff(r, rows[ref])
             e["err_vs_ref_deg"] = {"median": med, "max": mx, "walks": n}
@@ -166,8 +178,9 @@ def _fmt(v, f="{:.2f}"):
 def show(set_name: str, table: dict, rows: dict, ref: str) -> None:
     print(f"\n{set_name}: reference {ref}; McNemar exact (two-sided) on the discordant walks")
     print("| hips | falls | changed vs explicit:40 (p) | changed vs reference (p) "
+          "| misses the reference where explicit:40 does not / the reverse (p) "
           "| hip max err vs reference, median / max (walks) |")
-    print("|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|")
     for c, e in table.items():
         def cmp(tag):
             v = e.get(f"vs_{tag}")
@@ -175,7 +188,11 @@ def show(set_name: str, table: dict, rows: dict, ref: str) -> None:
                                           f"{v['only_other_falls']}-, p {v['mcnemar_p']:.2f})")
         er = e.get("err_vs_ref_deg")
         ers = "-" if er is None else f"{_fmt(er['median'])} / {_fmt(er['max'])} ({er['walks']})"
-        print(f"| `{c}` | {e['falls']} of {e['walks']} | {cmp('shipped')} | {cmp('ref')} | {ers} |")
+        mr = e.get("misses_ref_vs_shipped")
+        mrs = "-" if mr is None else (f"{mr['only_this']} / {mr['only_shipped']} "
+                                      f"(p {mr['mcnemar_p']:.2f})")
+        print(f"| `{c}` | {e['falls']} of {e['walks']} | {cmp('shipped')} | {cmp('ref')} "
+              f"| {mrs} | {ers} |")
     names = [r["walk"] for r in next(iter(rows.values()))]
     print("\nper walk (F: fell at t s, else the hip max error in deg):")
     print("walk".ljust(22) + "".join(c.ljust(14) for c in rows))
