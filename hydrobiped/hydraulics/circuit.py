@@ -255,12 +255,21 @@ def _derivs(P, g, pa, pb, pc, pr, y, n, th, om, ua, ub, mode, fl):
     """Pressure and joint derivatives; fills the 13 flows (``ACC_PUMP`` ..
     ``ACC_ROD_SWEPT``) into ``fl``."""
     x, dxdth, _, _, _, _, _ = kinematics(g, th)
-    return _derivs_at(P, x, dxdth, pa, pb, pc, pr, y, n, th, om, ua, ub, mode, fl)
+    cta, ctb = _pfcv_cda(P, y)
+    return _derivs_at(P, x, dxdth, cta, ctb, pa, pb, pc, pr, n, th, om, ua, ub, mode, fl)
 
 
 @njit(cache=True, inline="always")
-def _derivs_at(P, x, dxdth, pa, pb, pc, pr, y, n, th, om, ua, ub, mode, fl):
-    """:func:`_derivs` with the four-bar's ``x``, ``dx/dtheta`` at ``th`` given."""
+def _pfcv_cda(P, y):
+    """The PFCV's two port CdA (to tank from node A, from node B) at poppet ``y``."""
+    return (P[K_POPPET_CD] * pfcv_area(P, y),
+            P[K_POPPET_CD] * pfcv_area(P, P[K_POPPET_STROKE] - y))
+
+
+@njit(cache=True, inline="always")
+def _derivs_at(P, x, dxdth, cta, ctb, pa, pb, pc, pr, n, th, om, ua, ub, mode, fl):
+    """:func:`_derivs` with the four-bar's ``x``, ``dx/dtheta`` at ``th`` and
+    the PFCV's port CdA (:func:`_pfcv_cda`) given."""
     dpcr = P[K_VALVE_DP_CRITICAL]
     krho, dpcr2 = math.sqrt(2.0 / P[K_OIL_DENSITY]), dpcr * dpcr
     v = dxdth * om
@@ -268,9 +277,8 @@ def _derivs_at(P, x, dxdth, pa, pb, pc, pr, y, n, th, om, ua, ub, mode, fl):
     qpl = P[K_PUMP_LEAKAGE] * (pa - pb)
     qrva = relief_flow(pa, P[K_RELIEF_SET], P[K_RELIEF_OVERRIDE])
     qrvb = relief_flow(pb, P[K_RELIEF_SET], P[K_RELIEF_OVERRIDE])
-    lx = P[K_POPPET_STROKE]
-    qta = orifice_flow_k(P[K_POPPET_CD] * pfcv_area(P, y), pa, krho, dpcr2)
-    qtb = orifice_flow_k(P[K_POPPET_CD] * pfcv_area(P, lx - y), pb, krho, dpcr2)
+    qta = orifice_flow_k(cta, pa, krho, dpcr2)
+    qtb = orifice_flow_k(ctb, pb, krho, dpcr2)
     q1a = orifice_flow_k(ua * P[K_VALVE_CD_AREA], pa - pr, krho, dpcr2)
     q1b = orifice_flow_k(ub * P[K_VALVE_CD_AREA], pb - pc, krho, dpcr2)
     qv1 = relief_flow(pc, P[K_VARIABLE_RELIEF_SET], P[K_VARIABLE_RELIEF_OVERRIDE])
@@ -376,8 +384,9 @@ def _heun(P, g, pa, pb, pc, pr, y, n0, n1, th, om, xa, dxa, ua0, ub0, ua1, ub1, 
     stages; returns the new (pa, pb, pc, pr, theta, omega) and the four-bar
     at the second stage's angle ``th + h om`` (x, dx/dtheta)."""
     floor = P[K_PRESSURE_FLOOR]
-    dpa1, dpb1, dpc1, dpr1, dom1, _ = _derivs_at(P, xa, dxa, pa, pb, pc, pr, y, n0, th, om,
-                                                 ua0, ub0, mode, fl1)
+    cta, ctb = _pfcv_cda(P, y)        # the poppet moves after the sub-step
+    dpa1, dpb1, dpc1, dpr1, dom1, _ = _derivs_at(P, xa, dxa, cta, ctb, pa, pb, pc, pr, n0, th,
+                                                 om, ua0, ub0, mode, fl1)
     pa_s = max(pa + h * dpa1, floor)
     pb_s = max(pb + h * dpb1, floor)
     pc_s = max(pc + h * dpc1, floor)
@@ -385,8 +394,8 @@ def _heun(P, g, pa, pb, pc, pr, y, n0, n1, th, om, xa, dxa, ua0, ub0, ua1, ub1, 
     th_s = th + h * om
     om_s = om + h * dom1
     xs, dxs, _, _, _, _, _ = kinematics(g, th_s)
-    dpa2, dpb2, dpc2, dpr2, dom2, _ = _derivs_at(P, xs, dxs, pa_s, pb_s, pc_s, pr_s, y, n1,
-                                                 th_s, om_s, ua1, ub1, mode, fl2)
+    dpa2, dpb2, dpc2, dpr2, dom2, _ = _derivs_at(P, xs, dxs, cta, ctb, pa_s, pb_s, pc_s, pr_s,
+                                                 n1, th_s, om_s, ua1, ub1, mode, fl2)
     return (pa + 0.5 * h * (dpa1 + dpa2), pb + 0.5 * h * (dpb1 + dpb2),
             pc + 0.5 * h * (dpc1 + dpc2), pr + 0.5 * h * (dpr1 + dpr2),
             th + 0.5 * h * (om + om_s), om + 0.5 * h * (dom1 + dom2), xs, dxs)
@@ -440,15 +449,18 @@ def _advance_explicit(z, u0, u1, P, g, dt, max_h, mode, acc):
     nlim, taum = P[K_PUMP_SPEED_LIMIT], P[K_MOTOR_LAG]
     pa, pb, pc, pr = z[Z_PA], z[Z_PB], z[Z_PC], z[Z_PR]
     y, yd, n, th, om = z[Z_Y], z[Z_YD], z[Z_N], z[Z_TH], z[Z_OM]
-    xa = dxa = 0.0
+    xa = dxa = ua1 = ub1 = 0.0
+    s1 = 0.0
     for i in range(nsub):
         if i == 0 or mode == MECH_BENCH:
             xa, dxa, _, _, _, _, _ = kinematics(g, th)
-        s0 = i / nsub
+        s0 = s1                 # i / nsub, the previous sub-step's end
         s1 = (i + 1) / nsub
         n0, n1 = _pump_speed(n, u0, u1, s0, s1, h, nlim, taum)
-        ua0 = _input_at(u0, u1, 1, s0, 0.0, 1.0)
-        ub0 = _input_at(u0, u1, 2, s0, 0.0, 1.0)
+        if i == 0:              # later: the previous sub-step's end (the same s)
+            ua1 = _input_at(u0, u1, 1, s0, 0.0, 1.0)
+            ub1 = _input_at(u0, u1, 2, s0, 0.0, 1.0)
+        ua0, ub0 = ua1, ub1
         ua1 = _input_at(u0, u1, 1, s1, 0.0, 1.0)
         ub1 = _input_at(u0, u1, 2, s1, 0.0, 1.0)
         npa, npb, npc, npr, th_new, om_new, xs, dxs = _heun(P, g, pa, pb, pc, pr, y, n0, n1, th,
