@@ -97,3 +97,28 @@ def test_substep_count_replays_the_drive(motion):
     short = motion[:1500]
     assert ACC["substeps_per_step"](short, "explicit:40") == 40.0
     assert 1.0 <= ACC["substeps_per_step"](short, "implicit:1") < 1.5
+
+
+def test_walk_statistics_of_the_integrator_study():
+    """scripts/hip_integrator_walks.py: McNemar's exact test on paired falls
+    (against scipy's binomial test by hand: 7 vs 1 discordant walks, two-sided
+    p = 2 * 9/256), the pooled set keeps each walk once, and the hip error
+    difference counts only walks both complete."""
+    W = runpy.run_path(str(Path(__file__).resolve().parents[1] / "scripts"
+                           / "hip_integrator_walks.py"), run_name="hip_integrator_walks")
+
+    def rows(falls, errs=None):
+        return [{"walk": f"w{i}", "fell": f, "fall_time_s": 1.0 if f else None,
+                 "hip_max_err_deg": (errs or [1.0] * len(falls))[i]}
+                for i, f in enumerate(falls)]
+    a = rows([True] * 7 + [False] + [True, False])
+    b = rows([False] * 7 + [True] + [True, False])
+    only_a, only_b, p = W["mcnemar"](a, b)
+    assert (only_a, only_b) == (7, 1)
+    assert p == pytest.approx(2 * 9 / 256)
+    assert W["mcnemar"](a, a)[2] == 1.0
+    med, mx, n = W["err_diff"](rows([False, True, False], [1.0, 5.0, 2.0]),
+                               rows([False, False, False], [1.5, 1.0, 4.0]))
+    assert (med, mx, n) == (pytest.approx(1.25), pytest.approx(2.0), 2)
+    pooled = W["pooled"]({"s1": {"c": rows([True, False])}, "s2": {"c": rows([True, True, False])}})
+    assert [x["walk"] for x in pooled["c"]] == ["w0", "w1", "w2"]
