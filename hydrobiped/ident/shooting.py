@@ -65,8 +65,9 @@ def restart_state(z: np.ndarray, resid: np.ndarray, chans, scale, a: int, lookba
     """State at sample ``a``: the model's ``z`` with each measured state
     moved by the residual (file units, measured minus simulated) at ``a``,
     extrapolated by a straight line fitted to samples ``[a - lookback, a)``
-    (divided by the channel's file-unit factor); the joint rate moved by
-    that line's slope of the joint angle."""
+    (divided by the channel's file-unit factor), times ``gain``; with
+    ``RATE`` the joint rate is also moved by that line's slope of the joint
+    angle (off: measured worse, module docstring)."""
     z = np.array(z, dtype=np.float64)
     lo = max(0, a - max(lookback, 2))
     if a - lo < 2:
