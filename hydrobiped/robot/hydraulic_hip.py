@@ -186,7 +186,7 @@ class HydraulicHips:
         self.k["left"] = self.k["right"] = k + 1
         fed = self._fed
         if (fed is None or fed[0] is not d or k >= att.LOG.shape[1]
-                or fed[2][16] is not att.LOG):
+                or fed[2][-1] is not att.LOG):      # the bound arrays end with the log
             fed = self._bind_step(d, k)
         bad = step_joints_fed(*fed[1], t, demand, *fed[2], k, *fed[3])
         if bad < 0:

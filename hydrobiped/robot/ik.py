@@ -31,8 +31,9 @@ are the box constraints solved here.
 Residuals reported: position (feet, pelvis height, CoM) in m and
 orientation (feet, pelvis) in rad, max over the trajectory.
 
-Hip acceleration (issues 9 and 15; ``GaitParams.hip_accel_max``, 0 = off,
-the shipped default): :func:`accel_limited_pass` re-solves the walk's pass
+Hip acceleration (issues 9 and 15; ``GaitParams.hip_accel_max``, 0 = off;
+the walk sets it for hydraulic hips, ``robot.walk.gait_for_hips``):
+:func:`accel_limited_pass` re-solves the walk's pass
 with both hip pitches pinned to the closest trajectory whose second
 differences stay within the bound (:func:`accel_limited`) and the pelvis
 attitude and height as soft, lower-weighted tasks; measured in
@@ -156,7 +157,7 @@ class WholeBodyIK:
         pos, rot, it, com, _ = self._kin.solve_frame(
             q, pack_targets(tg), lo, hi, self.qmin, self.vqi, self.tree, self.tol, self.max_iter,
             self.damping, self.step_max, np.empty((nj, 3, 3)), np.empty((nj, 3)),
-            np.ones(18))
+            np.ones(self._kin.NT))
         return q, pos, rot, it, com
 
     def task_errors(self, q: np.ndarray, tg: PoseTargets):
@@ -191,10 +192,8 @@ class WholeBodyIK:
         its, nact = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
         qi = np.ascontiguousarray(q_init) if q_init is not None else np.zeros((1, nq))
         free = np.full(len(self.vqi), -np.inf)
-        if pins is None:
-            pins = np.empty((n, len(self.vqi), 2))
-            pins[:, :, 0], pins[:, :, 1] = -np.inf, np.inf
-        W = np.ones((n, 18)) if weights is None else np.ascontiguousarray(weights, float)
+        pins = free_pins(n, len(self.vqi)) if pins is None else pins
+        W = np.ones((n, self._kin.NT)) if weights is None else np.ascontiguousarray(weights, float)
         self._kin.solve_frames(q, plan_target_array(plan), fidx, fval, qi, q_init is not None,
                                self.lo if limits else free, self.hi if limits else -free,
                                self.qmin, self.vmax * dt if limits else -free,
@@ -412,6 +411,13 @@ SOFT_TASK_WEIGHTS = {"pelvis_rot": 0.1, "pelvis_z": 0.01}   # where a hip is pin
 ACCEL_WINDOW_S = 0.25          # half width of a re-planned stretch around a violation
 
 
+def free_pins(n: int, nv: int) -> np.ndarray:
+    """Per-sample bounds (n, nv, 2) of the leg joints that bound nothing."""
+    pins = np.empty((n, nv, 2))
+    pins[:, :, 0], pins[:, :, 1] = -np.inf, np.inf
+    return pins
+
+
 def accel_limited(h: np.ndarray, a_step: float, margin: int) -> np.ndarray:
     """The trajectory closest to ``h`` (least squares over the changed
     stretches) whose second differences stay within ``a_step`` (rad per
@@ -468,15 +474,16 @@ def accel_limited_pass(solver, plan, res, a_max: float, tol: float = 1e-9):
     (issue 9: the 50,000 rpm/s drive ramps the hip's flow at about 68
     rad/s^2; GaitParams.hip_accel_max): each hip pitch trajectory of ``res``
     is replaced by :func:`accel_limited` of it, the samples where that moves
-    it by more than ``tol`` are solved again with that hip pinned there and
-    the pelvis attitude and height made soft tasks
+    either by more than ``tol`` are solved again with both hips pinned there
+    (one hip's pin would otherwise move the other) and the pelvis attitude
+    and height made soft tasks
     (:data:`SOFT_TASK_WEIGHTS`: the IK gives up millimetres of pelvis height
     rather than foot pose).  Returns (IKResult, report dict)."""
     n = len(plan.t)
     dt = float(plan.t[1] - plan.t[0])
-    pins = np.empty((n, len(solver.vqi), 2))
-    pins[:, :, 0], pins[:, :, 1] = -np.inf, np.inf
-    W = np.ones((n, 18))
+    kin = solver._kin
+    pins = free_pins(n, len(solver.vqi))
+    W = np.ones((n, kin.NT))
     pinned = np.zeros(n, bool)
     margin = int(round(ACCEL_WINDOW_S / dt))
     hs = {}
@@ -486,8 +493,8 @@ def accel_limited_pass(solver, plan, res, a_max: float, tol: float = 1e-9):
         pinned |= np.abs(hs[c] - h0) > tol
     for c in HIP_PITCH_COLS:       # both hips, so one's pin does not move the other
         pins[pinned, c, 0] = pins[pinned, c, 1] = hs[c][pinned]
-    W[pinned, 12:15] = SOFT_TASK_WEIGHTS["pelvis_rot"]
-    W[pinned, 15] = SOFT_TASK_WEIGHTS["pelvis_z"]
+    W[pinned, kin.PELVIS_ROT_ROWS] = SOFT_TASK_WEIGHTS["pelvis_rot"]
+    W[pinned, kin.PELVIS_Z_ROW] = SOFT_TASK_WEIGHTS["pelvis_z"]
     if not pinned.any():
         return res, {"samples_pinned": 0}
     out = solver.solve_plan(plan, q_init=res.q, pins=pins, weights=W)

@@ -37,6 +37,7 @@ from numba import njit
 FREE, REVOLUTE = 0, 1
 
 NT = 18          # task rows: left (pos, rot), right (pos, rot), pelvis rot, pelvis z, CoM xy
+PELVIS_ROT_ROWS, PELVIS_Z_ROW = slice(12, 15), 15    # of those rows (task(), the weights)
 NX = 18          # variables: root (6, local velocity), 12 leg joints
 
 
